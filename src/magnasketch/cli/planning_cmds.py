@@ -1,0 +1,1 @@
+"""Commands of this stage register onto magnasketch.cli.app here."""

@@ -1,0 +1,243 @@
+"""One configuration for every physical and tuning parameter: a named preset plus TOML overrides.
+
+``load_config("cf21", "my.toml")`` returns a frozen :class:`Config`. A TOML file may name a preset
+(``preset = "paper"``) and override any field by section, e.g. ``[model] magnet_pull_N = 0.05``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, get_type_hints
+
+from magnasketch.config.drawing import BoardConfig, DrawingConfig
+from magnasketch.config.flight import FlightConfig
+from magnasketch.config.model import PAPER_KT_N, MPCConfig, ModelParams
+from magnasketch.config.planning import PlanningConfig
+from magnasketch.config.sim import SimConfig
+from magnasketch.errors import UserError
+
+__all__ = [
+    "Config",
+    "ModelParams",
+    "MPCConfig",
+    "BoardConfig",
+    "DrawingConfig",
+    "PlanningConfig",
+    "SimConfig",
+    "FlightConfig",
+    "PRESETS",
+    "DEFAULT_PRESET",
+    "load_config",
+    "preset",
+    "iter_fields",
+    "override",
+]
+
+
+@dataclass(frozen=True)
+class Config:
+    """Everything Magnasketch needs to know, grouped by stage."""
+
+    preset: str = "cf21"
+    model: ModelParams = field(default_factory=ModelParams)
+    mpc: MPCConfig = field(default_factory=MPCConfig)
+    board: BoardConfig = field(default_factory=BoardConfig)
+    drawing: DrawingConfig = field(default_factory=DrawingConfig)
+    planning: PlanningConfig = field(default_factory=PlanningConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    flight: FlightConfig = field(default_factory=FlightConfig)
+
+    @property
+    def warnings(self) -> list[str]:
+        """Physically impossible settings worth telling the user about."""
+        out = []
+        m = self.model
+        if m.contact == "paper":
+            f = m.mass_kg * m.gravity_mps2 + m.paper_magnet_force_N
+            u = f / (4 * m.kt_N)
+            out.append(
+                f"preset uses the paper's constant {m.paper_magnet_force_N:g} N magnet: hover needs "
+                f"u = {u:.2f} per motor, beyond what a Crazyflie can produce (u <= 1)"
+            )
+        return out
+
+
+def _cf21() -> Config:
+    return Config(preset="cf21")
+
+
+def _cf21_free() -> Config:
+    return Config(preset="cf21-free", model=ModelParams(contact="none"))
+
+
+def _paper() -> Config:
+    model = ModelParams(
+        airframe_mass_kg=0.033885,
+        airframe_inertia_kgm2=(1.66e-5, 1.66e-5, 2.93e-5),
+        gravity_mps2=9.8,
+        arm_length_m=0.046 / math.sqrt(2),
+        kt_N=PAPER_KT_N,
+        km_Nm=PAPER_KT_N * 0.0008,
+        u_min=-1.686,
+        u_max=5.6,
+        payload_mass_kg=0.0,
+        payload_com_m=(0.0, 0.0, 0.0),
+        payload_inertia_kgm2=(0.0, 0.0, 0.0),
+        contact="paper",
+        paper_magnet_force_N=2.0,
+        friction_mu=0.08,
+    )
+    return Config(preset="paper", model=model, mpc=MPCConfig(horizon=75))
+
+
+def _paper_free() -> Config:
+    base = _paper()
+    return dataclasses.replace(
+        base, preset="paper-free", model=dataclasses.replace(base.model, contact="none")
+    )
+
+
+PRESETS: dict[str, tuple[Callable[[], Config], str]] = {
+    "cf21": (_cf21, "Crazyflie 2.1 with firmware torque coefficient, [0, 1] motors, compliant stylus"),
+    "cf21-free": (_cf21_free, "cf21 in free flight: no stylus/board contact"),
+    "paper": (_paper, "the paper's table: constant 2 N magnet, relaxed motor bounds, N = 75"),
+    "paper-free": (_paper_free, "the paper's 'no magnet dynamics' model"),
+}
+DEFAULT_PRESET = "cf21"
+
+
+def preset(name: str = DEFAULT_PRESET) -> Config:
+    """The named preset, unmodified."""
+    try:
+        return PRESETS[name][0]()
+    except KeyError:
+        raise UserError(
+            f"unknown preset {name!r}: choose one of {', '.join(PRESETS)}"
+        ) from None
+
+
+def iter_fields(cfg: Config) -> Iterator[tuple[str, str, Any, str, str]]:
+    """Yield (section, name, value, unit, doc) for every parameter."""
+    for sec in dataclasses.fields(cfg):
+        value = getattr(cfg, sec.name)
+        if not dataclasses.is_dataclass(value):
+            continue
+        for f in dataclasses.fields(value):
+            yield sec.name, f.name, getattr(value, f.name), f.metadata.get("unit", ""), f.metadata.get(
+                "doc", ""
+            )
+
+
+def _coerce(where: str, hint: Any, current: Any, raw: Any) -> Any:
+    if isinstance(current, bool):
+        if not isinstance(raw, bool):
+            raise UserError(f"{where} must be true or false, got {raw!r}")
+        return raw
+    if isinstance(current, int) and not isinstance(current, bool):
+        if isinstance(raw, bool) or not isinstance(raw, int):
+            raise UserError(f"{where} must be a whole number, got {raw!r}")
+        return raw
+    if isinstance(current, float):
+        if isinstance(raw, bool) or not isinstance(raw, int | float):
+            raise UserError(f"{where} must be a number, got {raw!r}")
+        if not math.isfinite(raw):
+            raise UserError(f"{where} must be finite, got {raw!r}")
+        return float(raw)
+    if isinstance(current, str):
+        if not isinstance(raw, str):
+            raise UserError(f"{where} must be a string, got {raw!r}")
+        return raw
+    if isinstance(current, tuple):
+        if not isinstance(raw, list | tuple) or len(raw) != len(current):
+            raise UserError(f"{where} must be a list of {len(current)} numbers, got {raw!r}")
+        return tuple(_coerce(f"{where}[{i}]", None, c, r) for i, (c, r) in enumerate(zip(current, raw, strict=True)))
+    raise UserError(f"{where} cannot be set from a file")
+
+
+def override(cfg: Config, values: dict[str, Any], source: str = "overrides") -> Config:
+    """Return ``cfg`` with ``{section: {field: value}}`` applied, checking names and types."""
+    sections = {f.name for f in dataclasses.fields(cfg)} - {"preset"}
+    changes: dict[str, Any] = {}
+    for sec, table in values.items():
+        if sec == "preset":
+            continue
+        if sec not in sections:
+            raise UserError(f"{source}: unknown section [{sec}]; known: {', '.join(sorted(sections))}")
+        if not isinstance(table, dict):
+            raise UserError(f"{source}: [{sec}] must be a table of settings")
+        current = getattr(cfg, sec)
+        names = {f.name for f in dataclasses.fields(current)}
+        hints = get_type_hints(type(current))
+        new = {}
+        for key, raw in table.items():
+            if key not in names:
+                raise UserError(
+                    f"{source}: unknown setting {sec}.{key}; see 'magnasketch config show'"
+                )
+            new[key] = _coerce(f"{source}: {sec}.{key}", hints.get(key), getattr(current, key), raw)
+        changes[sec] = dataclasses.replace(current, **new)
+    out = dataclasses.replace(cfg, **changes)
+    _validate(out, source)
+    return out
+
+
+def _validate(cfg: Config, source: str) -> None:
+    m = cfg.model
+    if m.contact not in ("compliant", "paper", "none"):
+        raise UserError(f"{source}: model.contact must be 'compliant', 'paper' or 'none', got {m.contact!r}")
+    positive = [
+        ("model.airframe_mass_kg", m.airframe_mass_kg),
+        ("model.gravity_mps2", m.gravity_mps2),
+        ("model.kt_N", m.kt_N),
+        ("model.arm_length_m", m.arm_length_m),
+        ("mpc.dt_s", cfg.mpc.dt_s),
+        ("mpc.max_dev_position_m", cfg.mpc.max_dev_position_m),
+        ("mpc.max_dev_u", cfg.mpc.max_dev_u),
+        ("board.width_m", cfg.board.width_m),
+        ("board.height_m", cfg.board.height_m),
+        ("planning.dt_s", cfg.planning.dt_s),
+        ("planning.speed_mps", cfg.planning.speed_mps),
+        ("planning.accel_mps2", cfg.planning.accel_mps2),
+    ]
+    for name, v in positive:
+        if not v > 0:
+            raise UserError(f"{source}: {name} must be positive, got {v!r}")
+    if min(m.airframe_inertia_kgm2) <= 0:
+        raise UserError(f"{source}: model.airframe_inertia_kgm2 must be positive")
+    if m.u_min >= m.u_max:
+        raise UserError(f"{source}: model.u_min must be below model.u_max")
+    if cfg.mpc.horizon < 2 or cfg.mpc.horizon > 500:
+        raise UserError(f"{source}: mpc.horizon must be between 2 and 500, got {cfg.mpc.horizon}")
+    if cfg.mpc.terminal not in ("lqr", "q"):
+        raise UserError(f"{source}: mpc.terminal must be 'lqr' or 'q'")
+
+
+def load_config(
+    preset_name: str | None = None,
+    toml_path: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> Config:
+    """Preset (explicit name, else the TOML's ``preset``, else cf21), then the TOML, then overrides."""
+    data: dict[str, Any] = {}
+    if toml_path is not None:
+        p = Path(toml_path)
+        if not p.is_file():
+            raise UserError(f"config file {p} not found: give the path of a TOML file")
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+            raise UserError(f"config file {p} is not valid TOML: {e}") from None
+    name = preset_name or data.get("preset") or DEFAULT_PRESET
+    if not isinstance(name, str):
+        raise UserError(f"config file {toml_path}: preset must be a string")
+    cfg = preset(name)
+    if data:
+        cfg = override(cfg, data, source=str(toml_path))
+    if overrides:
+        cfg = override(cfg, overrides)
+    return cfg

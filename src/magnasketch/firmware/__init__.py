@@ -1,0 +1,1 @@
+"""What the Crazyflie does onboard: controllers, power distribution, high-level commander."""

@@ -1,0 +1,1 @@
+"""One flight sequence, two backends: the simulator and a real Crazyflie through cflib."""

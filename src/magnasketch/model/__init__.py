@@ -1,0 +1,1 @@
+"""Crazyflie + stylus dynamics, contact with the board, and linearisation."""

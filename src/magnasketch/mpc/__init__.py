@@ -1,0 +1,1 @@
+"""Receding-horizon convex MPC with an exact, cached QP solver."""

@@ -1,0 +1,1 @@
+"""Planning: ordered strokes to a timed reference with pen lifts."""

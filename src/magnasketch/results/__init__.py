@@ -1,0 +1,1 @@
+"""Metrics, plots, 3D replay and the report."""

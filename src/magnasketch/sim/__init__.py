@@ -1,0 +1,1 @@
+"""The virtual Crazyflie: plant, sensors, board and ink."""
