@@ -61,7 +61,9 @@ def require_columns(names: list[str], wanted: list[str], what: str) -> list[int]
     """Indices of ``wanted`` in ``names``, or a UserError listing what is missing."""
     missing = [w for w in wanted if w not in names]
     if missing:
-        raise UserError(f"{what} lacks column(s) {', '.join(missing)}; expected header {','.join(wanted)}")
+        raise UserError(
+            f"{what} lacks column(s) {', '.join(missing)}; expected header {','.join(wanted)}"
+        )
     return [names.index(w) for w in wanted]
 
 

@@ -94,16 +94,16 @@ def read_reference(path: str | Path, dt: float = 0.01) -> Reference:
 
 def write_reference(ref: Reference, path: str | Path) -> None:
     """Write ``ref`` in our CSV format, atomically."""
-    data = np.column_stack(
-        [ref.t, ref.pos, ref.vel, ref.acc, ref.yaw, ref.pen]
-    )
+    data = np.column_stack([ref.t, ref.pos, ref.vel, ref.acc, ref.yaw, ref.pen])
     atomic_write_text(path, format_csv(REFERENCE_HEADER, data))
 
 
 def write_paper_waypoints(ref: Reference, path: str | Path) -> None:
     """Write ``ref`` in the paper's 12-column waypoint format (attitude level unless known)."""
     n = len(ref)
-    euler = ref.euler if ref.euler is not None else np.column_stack([np.zeros(n), np.zeros(n), ref.yaw])
+    euler = (
+        ref.euler if ref.euler is not None else np.column_stack([np.zeros(n), np.zeros(n), ref.yaw])
+    )
     rates = ref.rates if ref.rates is not None else np.zeros((n, 3))
     data = np.column_stack([ref.pos, ref.vel, euler, rates])
     atomic_write_text(path, format_csv(PAPER_HEADER, data))

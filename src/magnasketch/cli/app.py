@@ -17,9 +17,16 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
-config_app = typer.Typer(help="Show the effective configuration (presets + TOML overrides).", no_args_is_help=True)
-model_app = typer.Typer(help="Check the dynamics model: equilibrium, hover commands, LQR stability.", no_args_is_help=True)
-bench_app = typer.Typer(help="Benchmarks that print side-by-side ratios measured in one run.", no_args_is_help=True)
+config_app = typer.Typer(
+    help="Show the effective configuration (presets + TOML overrides).", no_args_is_help=True
+)
+model_app = typer.Typer(
+    help="Check the dynamics model: equilibrium, hover commands, LQR stability.",
+    no_args_is_help=True,
+)
+bench_app = typer.Typer(
+    help="Benchmarks that print side-by-side ratios measured in one run.", no_args_is_help=True
+)
 app.add_typer(config_app, name="config")
 app.add_typer(model_app, name="model")
 app.add_typer(bench_app, name="bench")

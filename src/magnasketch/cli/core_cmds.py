@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import typer
-
 from magnasketch.cli.app import config_app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
 

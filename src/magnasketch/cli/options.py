@@ -8,8 +8,12 @@ import typer
 
 from magnasketch.config import Config, load_config
 
-PresetOpt = typer.Option(None, "--preset", "-p", help="Parameter preset: cf21 (default), cf21-free, paper, paper-free.")
-ConfigOpt = typer.Option(None, "--config", "-c", help="TOML file overriding any setting (see 'config show').")
+PresetOpt = typer.Option(
+    None, "--preset", "-p", help="Parameter preset: cf21 (default), cf21-free, paper, paper-free."
+)
+ConfigOpt = typer.Option(
+    None, "--config", "-c", help="TOML file overriding any setting (see 'config show')."
+)
 
 
 def get_config(preset: str | None, config: Path | None) -> Config:

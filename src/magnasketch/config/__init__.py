@@ -16,7 +16,7 @@ from typing import Any, get_type_hints
 
 from magnasketch.config.drawing import BoardConfig, DrawingConfig
 from magnasketch.config.flight import FlightConfig
-from magnasketch.config.model import PAPER_KT_N, MPCConfig, ModelParams
+from magnasketch.config.model import PAPER_KT_N, ModelParams, MPCConfig
 from magnasketch.config.planning import PlanningConfig
 from magnasketch.config.sim import SimConfig
 from magnasketch.errors import UserError
@@ -103,7 +103,10 @@ def _paper_free() -> Config:
 
 
 PRESETS: dict[str, tuple[Callable[[], Config], str]] = {
-    "cf21": (_cf21, "Crazyflie 2.1 with firmware torque coefficient, [0, 1] motors, compliant stylus"),
+    "cf21": (
+        _cf21,
+        "Crazyflie 2.1 with firmware torque coefficient, [0, 1] motors, compliant stylus",
+    ),
     "cf21-free": (_cf21_free, "cf21 in free flight: no stylus/board contact"),
     "paper": (_paper, "the paper's table: constant 2 N magnet, relaxed motor bounds, N = 75"),
     "paper-free": (_paper_free, "the paper's 'no magnet dynamics' model"),
@@ -116,9 +119,7 @@ def preset(name: str = DEFAULT_PRESET) -> Config:
     try:
         return PRESETS[name][0]()
     except KeyError:
-        raise UserError(
-            f"unknown preset {name!r}: choose one of {', '.join(PRESETS)}"
-        ) from None
+        raise UserError(f"unknown preset {name!r}: choose one of {', '.join(PRESETS)}") from None
 
 
 def iter_fields(cfg: Config) -> Iterator[tuple[str, str, Any, str, str]]:
@@ -128,8 +129,12 @@ def iter_fields(cfg: Config) -> Iterator[tuple[str, str, Any, str, str]]:
         if not dataclasses.is_dataclass(value):
             continue
         for f in dataclasses.fields(value):
-            yield sec.name, f.name, getattr(value, f.name), f.metadata.get("unit", ""), f.metadata.get(
-                "doc", ""
+            yield (
+                sec.name,
+                f.name,
+                getattr(value, f.name),
+                f.metadata.get("unit", ""),
+                f.metadata.get("doc", ""),
             )
 
 
@@ -155,7 +160,10 @@ def _coerce(where: str, hint: Any, current: Any, raw: Any) -> Any:
     if isinstance(current, tuple):
         if not isinstance(raw, list | tuple) or len(raw) != len(current):
             raise UserError(f"{where} must be a list of {len(current)} numbers, got {raw!r}")
-        return tuple(_coerce(f"{where}[{i}]", None, c, r) for i, (c, r) in enumerate(zip(current, raw, strict=True)))
+        return tuple(
+            _coerce(f"{where}[{i}]", None, c, r)
+            for i, (c, r) in enumerate(zip(current, raw, strict=True))
+        )
     raise UserError(f"{where} cannot be set from a file")
 
 
@@ -167,7 +175,9 @@ def override(cfg: Config, values: dict[str, Any], source: str = "overrides") -> 
         if sec == "preset":
             continue
         if sec not in sections:
-            raise UserError(f"{source}: unknown section [{sec}]; known: {', '.join(sorted(sections))}")
+            raise UserError(
+                f"{source}: unknown section [{sec}]; known: {', '.join(sorted(sections))}"
+            )
         if not isinstance(table, dict):
             raise UserError(f"{source}: [{sec}] must be a table of settings")
         current = getattr(cfg, sec)
@@ -189,7 +199,9 @@ def override(cfg: Config, values: dict[str, Any], source: str = "overrides") -> 
 def _validate(cfg: Config, source: str) -> None:
     m = cfg.model
     if m.contact not in ("compliant", "paper", "none"):
-        raise UserError(f"{source}: model.contact must be 'compliant', 'paper' or 'none', got {m.contact!r}")
+        raise UserError(
+            f"{source}: model.contact must be 'compliant', 'paper' or 'none', got {m.contact!r}"
+        )
     positive = [
         ("model.airframe_mass_kg", m.airframe_mass_kg),
         ("model.gravity_mps2", m.gravity_mps2),

@@ -53,9 +53,7 @@ class ModelParams:
     friction_smoothing_mps: float = fld(
         0.005, "m/s", "friction ramps as tanh(v/v_s) below this tip speed"
     )
-    paper_magnet_force_N: float = fld(
-        2.0, "N", "'paper' contact: constant downward magnet force"
-    )
+    paper_magnet_force_N: float = fld(2.0, "N", "'paper' contact: constant downward magnet force")
 
     @property
     def mass_kg(self) -> float:

@@ -27,7 +27,7 @@ class Drawing:
     def pen_up_m(self) -> float:
         """Travel between consecutive strokes, end to next start (m)."""
         return float(
-            sum(np.linalg.norm(b[0] - a[-1]) for a, b in zip(self.strokes, self.strokes[1:]))
+            sum(np.linalg.norm(b[0] - a[-1]) for a, b in zip(self.strokes, self.strokes[1:], strict=False))
         )
 
     @property
