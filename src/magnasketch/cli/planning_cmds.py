@@ -1,1 +1,100 @@
-"""Commands of this stage register onto magnasketch.cli.app here."""
+"""`magnasketch plan`: strokes (or any drawing input, or a reference CSV) to a timed reference."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from magnasketch.cli.app import app
+from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
+from magnasketch.errors import UserError
+
+_OutputOpt = typer.Option(..., "--output", "-o", help="Reference CSV to write.")
+_PlotOpt = typer.Option(None, "--plot", help="Also write a speed-profile PNG.")
+
+
+@app.command("plan")
+def plan_cmd(
+    source: str = typer.Argument(
+        ...,
+        metavar="INPUT_OR_STROKES",
+        help="strokes.svg, anything 'draw' accepts (SVG, image, text, shape:...), or a reference "
+        "CSV (ours or the paper's 12-column waypoints).",
+    ),
+    output: Path = _OutputOpt,
+    speed: float | None = typer.Option(None, "--speed", help="Max drawing speed (m/s)."),
+    accel: float | None = typer.Option(None, "--accel", help="Max acceleration (m/s^2)."),
+    profile: str | None = typer.Option(
+        None, "--profile", help="trapezoid (default), finite-difference or inverse-curvature."
+    ),
+    dt: float | None = typer.Option(None, "--dt", help="Sample period (s), 0.001..0.1."),
+    plot: Path | None = _PlotOpt,
+    fmt: str = typer.Option(
+        "csv", "--format", help="csv (t,x,y,z,vx,...,pen) or paper (x,y,z,u,v,w,phi,...,r)."
+    ),
+    retime: bool = typer.Option(
+        False,
+        "--retime",
+        help="For a reference CSV input: replan its pen-down runs as strokes instead of "
+        "keeping its timing.",
+    ),
+    fd_velocity: bool = typer.Option(
+        False,
+        "--fd-velocity",
+        help="For a reference CSV kept as timed: recompute velocity and acceleration from positions.",
+    ),
+    board_check: bool = typer.Option(
+        True, "--board-check/--no-board-check", help="Refuse strokes outside the board."
+    ),
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+) -> None:
+    """Time the strokes: speed profile, pen lifts and touch-downs, sampled every dt."""
+    from magnasketch.planning import plan, summarize
+    from magnasketch.planning.checks import planning_settings
+    from magnasketch.planning.inputs import (
+        is_reference_csv,
+        load_drawing_input,
+        strokes_from_reference,
+        velocity_mismatch,
+        with_fd_velocity,
+    )
+    from magnasketch.reference import read_reference, write_paper_waypoints, write_reference
+
+    if fmt not in ("csv", "paper"):
+        raise UserError(f"--format must be 'csv' or 'paper', got {fmt!r}")
+    cfg = get_config(preset, config)
+    overrides = {"speed_mps": speed, "accel_mps2": accel, "dt_s": dt, "profile": profile}
+    settings = planning_settings(cfg, **overrides)
+    if is_reference_csv(source) and not retime:
+        ref = read_reference(source, dt=settings.dt_s)
+        ratio = velocity_mismatch(ref)
+        if fd_velocity:
+            ref = with_fd_velocity(ref)
+        elif not 0.8 < ratio < 1.25:
+            typer.secho(
+                f"warning: the velocity columns of {source} are {ratio:.3g}x slower than its "
+                "positions move; use --fd-velocity or --retime for a consistent reference",
+                fg="yellow",
+                err=True,
+            )
+        summary, title = summarize(ref), f"{Path(source).name} (timing kept)"
+    else:
+        if is_reference_csv(source):
+            drawing = strokes_from_reference(read_reference(source, dt=settings.dt_s))
+        else:
+            drawing = load_drawing_input(source, cfg)
+        result = plan(drawing, cfg, check_board=board_check, **overrides)
+        ref, summary = result.reference, result.summary
+        title = f"{Path(source).name}: {result.profile}"
+    (write_paper_waypoints if fmt == "paper" else write_reference)(ref, output)
+    if plot is not None:
+        from magnasketch.planning.plot import plot_speed
+
+        plot_speed(ref, plot, settings.speed_mps, settings.accel_mps2, title=title)
+    typer.echo(f"wrote {output}")
+    for line in summary.lines():
+        typer.echo(line)
+    if plot is not None:
+        typer.echo(f"wrote {plot}")

@@ -11,10 +11,35 @@ from magnasketch.config.fields import fld
 class PlanningConfig:
     """Speed profile and pen lifts of the timed reference."""
 
-    dt_s: float = fld(0.01, "s", "reference sample period")
+    dt_s: float = fld(0.01, "s", "reference sample period (0.001..0.1)")
+    profile: str = fld(
+        "trapezoid",
+        "",
+        "speed profile: 'trapezoid' (acceleration-limited, junction-deviation corners), "
+        "'finite-difference' or 'inverse-curvature' (the paper's)",
+    )
     speed_mps: float = fld(0.1, "m/s", "maximum drawing speed")
-    accel_mps2: float = fld(0.5, "m/s^2", "maximum acceleration along the path")
-    transit_speed_mps: float = fld(0.15, "m/s", "pen-up travel speed")
-    lift_height_m: float = fld(0.02, "m", "stylus lift between strokes")
+    accel_mps2: float = fld(
+        0.5, "m/s^2", "maximum acceleration magnitude (0.5 m/s^2 tilts the drone ~2.9 deg)"
+    )
+    lateral_accel_fraction: float = fld(
+        0.7, "1", "share of accel_mps2 allowed as centripetal acceleration on curves (0..1)"
+    )
+    junction_deviation_m: float = fld(
+        0.0005, "m", "corners are rounded by an arc passing at most this far from the vertex"
+    )
+    cusp_angle_deg: float = fld(
+        150.0, "deg", "direction changes sharper than this stop fully at the vertex"
+    )
+    grid_step_m: float = fld(0.0005, "m", "arc-length step of the speed-profile grid")
+    transit_speed_mps: float = fld(0.15, "m/s", "pen-up travel speed at lift height")
+    lift_speed_mps: float = fld(0.05, "m/s", "vertical speed of lifts and touch-downs")
+    lift_height_m: float = fld(0.02, "m", "stylus lift between strokes (clear of the arm travel)")
     preload_m: float = fld(0.002, "m", "how far the reference presses into the board while drawing")
     dwell_s: float = fld(0.2, "s", "pause after touching down so contact settles")
+    hold_s: float = fld(
+        0.5, "s", "hover above the first stroke at the start and the last at the end"
+    )
+    inverse_curvature_radius_m: float = fld(
+        0.05, "m", "'inverse-curvature' profile: speed_mps / (1 + r * curvature), half on radius r"
+    )

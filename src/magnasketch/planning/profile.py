@@ -1,0 +1,111 @@
+"""Acceleration-limited, time-optimal speed profiles along a path, from rest to rest.
+
+The path is cut into cells of at most ``grid_step_m`` that never straddle a line/arc boundary.
+Along each cell the tangential acceleration is constant (speed squared is linear in arc length).
+A forward pass (accelerate as hard as allowed) and a backward pass (brake as late as allowed) give
+the fastest profile that keeps, at every instant:
+
+* speed <= ``v_max`` and centripetal acceleration ``v^2 kappa <= lateral_fraction * a_max``;
+* total acceleration ``sqrt(a_t^2 + (v^2 kappa)^2) <= a_max`` exactly, not just at grid points:
+  each cell's tangential limit is computed from an upper bound of its speed.
+
+With only straight lines this is the trapezoid (or triangle) profile of a pen plotter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from magnasketch.planning.path import Path
+
+
+@dataclass(frozen=True)
+class SpeedProfile:
+    """Node arc lengths ``s`` (m), speeds ``v`` (m/s), times ``t`` (s); per cell acceleration ``a``."""
+
+    s: np.ndarray
+    v: np.ndarray
+    t: np.ndarray
+    a: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last node (s)."""
+        return float(self.t[-1])
+
+    def at(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Arc length (m), speed (m/s) and tangential acceleration (m/s^2) at times ``tau`` (s)."""
+        tau = np.clip(np.asarray(tau, dtype=float), 0.0, self.duration)
+        k = np.clip(np.searchsorted(self.t, tau, side="right") - 1, 0, len(self.a) - 1)
+        dtau = tau - self.t[k]
+        a = self.a[k]
+        v = np.maximum(self.v[k] + a * dtau, 0.0)
+        s = np.minimum(self.s[k] + self.v[k] * dtau + 0.5 * a * dtau**2, self.s[k + 1])
+        at_end = tau >= self.duration
+        return s, v, np.where(at_end, 0.0, a)
+
+
+def cell_grid(path: Path, grid_step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Node arc lengths (m) and per-cell curvature (1/m); at least two cells."""
+    nodes = [np.array([0.0])]
+    kappa = []
+    curv = path.curvature
+    for s0, length, k in zip(path.s0, path.length, curv, strict=True):
+        if length <= 0:
+            continue
+        n = max(1, int(np.ceil(length / grid_step_m)))
+        nodes.append(s0 + length * np.arange(1, n + 1) / n)
+        kappa.append(np.full(n, k))
+    s = np.concatenate(nodes)
+    kap = np.concatenate(kappa) if kappa else np.zeros(0)
+    if len(kap) == 0:
+        return np.array([0.0, 0.0, 0.0]), np.zeros(2)
+    if len(kap) == 1:
+        s = np.array([s[0], 0.5 * (s[0] + s[1]), s[1]])
+        kap = np.array([kap[0], kap[0]])
+    return s, kap
+
+
+def plan_speed(
+    path: Path,
+    v_max: float,
+    a_max: float,
+    lateral_fraction: float = 0.7,
+    grid_step_m: float = 0.0005,
+) -> SpeedProfile:
+    """The fastest rest-to-rest profile along ``path`` under the limits above (SI units)."""
+    s, kap = cell_grid(path, grid_step_m)
+    ds = np.diff(s)
+    n = len(s)
+    with np.errstate(divide="ignore"):
+        v_curve = np.where(
+            kap > 0, np.sqrt(lateral_fraction * a_max / np.maximum(kap, 1e-300)), np.inf
+        )
+    vlim = np.full(n, v_max)
+    vlim[:-1] = np.minimum(vlim[:-1], v_curve)
+    vlim[1:] = np.minimum(vlim[1:], v_curve)
+    vlim[0] = vlim[-1] = 0.0
+    v = vlim.copy()
+    a2 = a_max * a_max
+    # Forward pass: accelerate as hard as the cell's limit allows.
+    v[0] = 0.0
+    for i in range(n - 1):
+        v_up = min(vlim[i + 1], np.sqrt(v[i] ** 2 + 2 * a_max * ds[i]))
+        lat = v_up * v_up * kap[i]
+        a_t = np.sqrt(max(a2 - lat * lat, 0.0))
+        v[i + 1] = min(vlim[i + 1], np.sqrt(v[i] ** 2 + 2 * a_t * ds[i]))
+    # Backward pass: brake as late as possible.
+    v[-1] = 0.0
+    for i in range(n - 2, -1, -1):
+        v_up = min(v[i], np.sqrt(v[i + 1] ** 2 + 2 * a_max * ds[i]))
+        lat = v_up * v_up * kap[i]
+        a_t = np.sqrt(max(a2 - lat * lat, 0.0))
+        v[i] = min(v[i], np.sqrt(v[i + 1] ** 2 + 2 * a_t * ds[i]))
+    vsum = v[:-1] + v[1:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dt = np.where(vsum > 0, 2 * ds / vsum, 0.0)
+        a = np.where(ds > 0, (v[1:] ** 2 - v[:-1] ** 2) / (2 * ds), 0.0)
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    return SpeedProfile(s=s, v=v, t=t, a=a)
