@@ -92,7 +92,7 @@ def _paper() -> Config:
         paper_magnet_force_N=2.0,
         friction_mu=0.08,
     )
-    return Config(preset="paper", model=model, mpc=MPCConfig(horizon=75))
+    return Config(preset="paper", model=model, mpc=MPCConfig(horizon=75, affine_correction=False))
 
 
 def _paper_free() -> Config:

@@ -76,4 +76,9 @@ class MPCConfig:
     linearize_preload_m: float = fld(
         0.002, "m", "stylus preload of the in-contact linearisation point"
     )
-    tolerance: float = fld(1e-9, "1", "KKT tolerance of the exact QP solver")
+    affine_correction: bool = fld(
+        True,
+        "",
+        "make the linear prediction exact along the reference (contact, magnet, friction there)",
+    )
+    tolerance: float = fld(1e-9, "1", "KKT tolerance of the exact QP solver (relative)")
