@@ -3,3 +3,7 @@
 
 class UserError(Exception):
     """Bad input or an impossible request: the message says what is wrong and what to do."""
+
+
+class SolverError(UserError):
+    """A numerical solver could not certify its answer; nothing is written."""

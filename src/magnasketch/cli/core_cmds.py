@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from magnasketch.cli.app import config_app
+import typer
+
+from magnasketch.cli.app import app, config_app, model_app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
 
 
@@ -34,3 +36,76 @@ def _fmt(v: object) -> str:
     if isinstance(v, tuple):
         return "(" + ", ".join(_fmt(x) for x in v) + ")"
     return str(v)
+
+
+@model_app.command("check")
+def model_check(
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+) -> None:
+    """Equilibrium residuals (must be ~0), hover commands and the infinite-horizon LQR's largest
+    closed-loop eigenvalue magnitude (must be < 1), free hover and in contact."""
+    import numpy as np
+
+    from magnasketch.model import params as P
+    from magnasketch.model.equilibrium import hover, in_contact
+    from magnasketch.model.linearize import dlqr, equilibrium_residual, linearize
+    from magnasketch.mpc.tracker import cost_matrices
+
+    cfg = get_config(preset, config)
+    m, h = cfg.model, cfg.mpc.dt_s
+    p = P.pack(m)
+    Q, R = cost_matrices(cfg)
+    points = [("free hover (z = 1 m)", *hover(m, z=1.0))]
+    if m.contact == "compliant":
+        pre = cfg.mpc.linearize_preload_m
+        points.append((f"in contact (preload {pre * 1e3:g} mm)", *in_contact(m, pre)))
+    ok = True
+    typer.echo(f"preset {cfg.preset}: mass {p[P.MASS] * 1e3:.3f} g, contact model {m.contact}")
+    for name, x, u in points:
+        res = equilibrium_residual(p, x, u, h)
+        lin = linearize(P.without_friction(p), x, u, h)
+        K, _ = dlqr(lin.A, lin.B, Q, R)
+        eig = float(np.max(np.abs(np.linalg.eigvals(lin.A - lin.B @ K))))
+        inside = m.u_min <= u[0] <= m.u_max
+        ok &= res < 1e-6 and eig < 1 and inside
+        typer.echo(f"{name}:")
+        typer.echo(f"  equilibrium residual |f(x, u) - x| = {res:.2e}")
+        typer.echo(
+            f"  hover command u = {u[0]:.4f} per motor (bounds [{m.u_min:g}, {m.u_max:g}])"
+            + ("" if inside else "  OUTSIDE the bounds")
+        )
+        typer.echo(
+            f"  LQR closed-loop max |eigenvalue| = {eig:.6f} ({'stable' if eig < 1 else 'UNSTABLE'})"
+        )
+    if not ok:
+        raise typer.Exit(1)
+
+
+@app.command("optimize")
+def optimize(
+    reference: Path = typer.Argument(
+        ..., help="Reference CSV (ours or the paper's 12-column waypoints)."
+    ),
+    output: Path = typer.Option(..., "--output", "-o", help="Trajectory CSV to write."),
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+    horizon: int | None = typer.Option(
+        None, "--horizon", "-N", help="MPC horizon in steps (default from the preset)."
+    ),
+) -> None:
+    """Optimise a dynamically feasible full-state trajectory that tracks REFERENCE (receding-horizon
+    convex MPC, solved exactly), and print its summary."""
+    from magnasketch.mpc.tracker import track
+    from magnasketch.progress import stage
+    from magnasketch.reference import read_reference
+    from magnasketch.trajectory import write_trajectory
+
+    cfg = get_config(preset, config)
+    ref = read_reference(reference, dt=cfg.mpc.dt_s)
+    with stage("optimising", total=len(ref)) as advance:
+        traj, summary = track(ref, cfg, horizon=horizon, progress=advance)
+    write_trajectory(traj, output)
+    for line in summary.lines():
+        typer.echo(line)
+    typer.echo(f"wrote {output}")

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from magnasketch.config import Config
-from magnasketch.errors import UserError
+from magnasketch.errors import SolverError, UserError
 from magnasketch.model import params as P
 from magnasketch.model.attitude import difference, quat_conj, quat_mul, thrust_attitude
 from magnasketch.model.dynamics import rk4_step, rotate, state_derivative
@@ -217,7 +217,7 @@ def track(
         )  # fmt: skip
         times[k] = time.perf_counter() - t0
         if status != OPTIMAL:
-            raise RuntimeError(
+            raise SolverError(
                 f"QP at step {k} not solved exactly: {STATUS_NAMES[status]} (KKT residual {res:.2e})"
             )
         iters[k], kkt[k] = it, res
