@@ -23,3 +23,50 @@ class DrawingConfig:
     simplify_tolerance_m: float = fld(0.0, "m", "polyline simplification tolerance (0 = off)")
     min_stroke_length_m: float = fld(0.0, "m", "drop strokes shorter than this (0 = keep all)")
     merge_tolerance_m: float = fld(0.0005, "m", "join strokes whose ends are this close")
+    start_xy_m: tuple[float, float] = fld(
+        (0.0, 0.0), "m", "pen-up start point (take-off position), board frame"
+    )
+    order: str = fld("2opt", "", "stroke ordering: '2opt' (greedy then 2-opt), 'greedy', 'none'")
+    order_max_passes: int = fld(50, "1", "cap on 2-opt improvement passes over all strokes")
+    fit: str = fld(
+        "auto",
+        "",
+        "'contain' scales to the drawable area, 'shrink' keeps native size unless too big, "
+        "'none' keeps native size; 'auto' = shrink for shapes, contain otherwise",
+    )
+    rotate_deg: float = fld(0.0, "deg", "rotate the input counter-clockwise before fitting")
+    curve_tolerance_m: float = fld(
+        0.0002, "m", "SVG curves are cut into segments no longer than this (on the board)"
+    )
+    image_threshold: float = fld(
+        -1.0, "0..255", "ink threshold on grey level (-1 = Otsu, automatic)"
+    )
+    image_invert: bool = fld(
+        False, "", "treat light pixels as ink (auto-detected when threshold is auto)"
+    )
+    image_skeleton: str = fld(
+        "zhang", "", "skeleton method: 'zhang' (Zhang-Suen, the paper) or 'lee'"
+    )
+    image_spur_px: float = fld(
+        -1.0, "px", "prune skeleton spurs shorter than this (-1 = 1.5x the stroke width)"
+    )
+    image_min_blob_px: int = fld(4, "px", "ignore ink blobs with fewer pixels (noise)")
+    image_smooth_px: float = fld(
+        0.7, "px", "simplify skeleton staircases with this tolerance (pixels)"
+    )
+    image_dpi: float = fld(96.0, "1/in", "native image resolution for fit 'none'/'shrink'")
+    text_font: str = fld("futural", "", "Hershey single-stroke font for text: inputs")
+    text_mode: str = fld(
+        "hershey", "", "'hershey' (single-stroke font) or 'skeleton' (paper's route)"
+    )
+    text_height_m: float = fld(0.05, "m", "cap height of text at native size (fit 'none'/'shrink')")
+    points_split_factor: float = fld(
+        4.0, "1", "point lists: a gap over this many median spacings starts a new stroke"
+    )
+    points_y_down: bool = fld(True, "", "point lists are in SVG pixel units with y down")
+    points_close_factor: float = fld(
+        2.0, "1", "close a point-list stroke whose ends are within this many median spacings"
+    )
+    max_abs_coordinate: float = fld(
+        1e9, "input units", "refuse inputs with coordinates beyond this"
+    )

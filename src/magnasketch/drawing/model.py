@@ -27,10 +27,32 @@ class Drawing:
     def pen_up_m(self) -> float:
         """Travel between consecutive strokes, end to next start (m)."""
         return float(
-            sum(np.linalg.norm(b[0] - a[-1]) for a, b in zip(self.strokes, self.strokes[1:], strict=False))
+            sum(
+                np.linalg.norm(b[0] - a[-1])
+                for a, b in zip(self.strokes, self.strokes[1:], strict=False)
+            )
         )
 
     @property
     def lifts(self) -> int:
         """Pen lifts between strokes."""
         return max(len(self.strokes) - 1, 0)
+
+    def bbox_m(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of all strokes (m, board frame); zeros when empty."""
+        if not self.strokes:
+            return (0.0, 0.0, 0.0, 0.0)
+        allp = np.concatenate(self.strokes)
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+
+    def summary(self) -> dict[str, object]:
+        """Numbers scripts read: strokes, pen_down_m, pen_up_m, lifts, bbox_m, board_size_m."""
+        return {
+            "strokes": len(self.strokes),
+            "pen_down_m": round(self.pen_down_m, 6),
+            "pen_up_m": round(self.pen_up_m, 6),
+            "lifts": self.lifts,
+            "bbox_m": [round(v, 6) for v in self.bbox_m()],
+            "board_size_m": list(self.board_size_m),
+        }
