@@ -1,4 +1,9 @@
-"""Simulator settings (owned by the simulator stage)."""
+"""Simulator settings (owned by the simulator stage).
+
+Firmware gains and limits default to the stock Crazyflie 2.x values (``platform_defaults_cf2.h``,
+``position_controller_pid.c``, ``controller_mellinger.c``); the motor curve defaults to a published
+Crazyflie 2.0 system identification (per-motor thrust as a quadratic in the PWM ratio).
+"""
 
 from __future__ import annotations
 
@@ -9,11 +14,102 @@ from magnasketch.config.fields import fld
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Virtual Crazyflie, sensors and board."""
+    """Virtual Crazyflie: physics, firmware, sensors, radio, board/ink, crash rules, sequences."""
 
-    physics_hz: float = fld(1000.0, "Hz", "rigid-body integration rate")
+    physics_hz: float = fld(1000.0, "Hz", "rigid-body integration rate (the firmware's main loop)")
     controller: str = fld("pid", "", "onboard controller: 'pid' or 'mellinger'")
     noise: str = fld("lighthouse", "", "position estimate noise: 'lighthouse' or 'none'")
     seed: int = fld(0, "", "random seed")
     ink_width_m: float = fld(0.001, "m", "width of the line the stylus leaves")
-    ink_resolution_m: float = fld(0.0005, "m", "board image pixel size")
+    ink_resolution_m: float = fld(0.0005, "m", "board image pixel size (<= 0.5 mm)")
+    ink_gap_m: float = fld(1e-4, "m", "the tip inks where its gap to the board is below this")
+
+    # --- firmware PID (stock CF2 defaults) ---
+    pid_pos_xy: tuple[float, float] = fld((2.0, 0.0), "1/s, 1/s^2", "position x/y PID (kp, ki)")
+    pid_pos_z: tuple[float, float] = fld((2.0, 0.5), "1/s, 1/s^2", "position z PID (kp, ki)")
+    pid_vel_xy: tuple[float, float] = fld(
+        (25.0, 1.0), "deg/(m/s), deg/m", "velocity x/y PID (kp, ki), output a tilt angle"
+    )
+    pid_vel_z: tuple[float, float] = fld(
+        (25.0, 15.0), "1000 PWM/(m/s)", "velocity z PID (kp, ki), output scaled by 1000 PWM"
+    )
+    pid_att_rp: tuple[float, float, float] = fld(
+        (6.0, 3.0, 20.0), "1/s, 1/s^2, deg s", "attitude roll/pitch PID (kp, ki, i-limit)"
+    )
+    pid_att_yaw: tuple[float, float, float, float] = fld(
+        (6.0, 1.0, 0.35, 360.0), "1/s, 1/s^2, 1, deg s", "attitude yaw PID (kp, ki, kd, i-limit)"
+    )
+    pid_rate_rp: tuple[float, float, float, float] = fld(
+        (250.0, 500.0, 2.5, 33.3), "PWM/(deg/s) ...", "rate roll/pitch PID (kp, ki, kd, i-limit)"
+    )
+    pid_rate_yaw: tuple[float, float, float] = fld(
+        (120.0, 16.7, 166.7), "PWM/(deg/s) ...", "rate yaw PID (kp, ki, i-limit)"
+    )
+    pid_integration_limit: float = fld(5000.0, "", "default PID integral limit (position loops)")
+    pid_filter_cutoff_hz: float = fld(20.0, "Hz", "low-pass on the position/velocity PID D terms")
+    thrust_base_pwm: float = fld(36000.0, "PWM", "PID hover thrust feed-forward (of 65535)")
+    thrust_min_pwm: float = fld(20000.0, "PWM", "PID minimum thrust while flying")
+    rp_limit_deg: float = fld(20.0, "deg", "PID roll/pitch limit")
+    vel_max_mps: float = fld(1.0, "m/s", "PID position loop velocity limit (x 1.1 overhead)")
+
+    # --- firmware Mellinger (stock defaults) ---
+    mel_pos_xy: tuple[float, float, float, float] = fld(
+        (0.4, 0.2, 0.05, 2.0), "N/m, N s/m, N/(m s), m s", "xy (kp, kd, ki, i-range)"
+    )
+    mel_pos_z: tuple[float, float, float, float] = fld(
+        (1.25, 0.4, 0.05, 0.4), "N/m, N s/m, N/(m s), m s", "z (kp, kd, ki, i-range)"
+    )
+    mel_att_xy: tuple[float, float, float, float, float] = fld(
+        (70000.0, 20000.0, 0.0, 1.0, 200.0), "PWM", "roll/pitch (kR, kw, ki_m, i-range, kd_omega)"
+    )
+    mel_att_z: tuple[float, float, float, float] = fld(
+        (60000.0, 12000.0, 500.0, 1500.0), "PWM", "yaw (kR, kw, ki_m, i-range)"
+    )
+    mel_mass_kg: float = fld(0.0, "kg", "Mellinger mass parameter (0 = the model's total mass)")
+    mel_mass_thrust: float = fld(132000.0, "PWM/N", "Mellinger thrust scale, newtons to PWM")
+
+    # --- motors, battery ---
+    motor_model: str = fld("quadratic", "", "PWM to thrust: 'quadratic' (CF2.0 sys-id) or 'linear'")
+    motor_thrust_poly_N: tuple[float, float, float] = fld(
+        (0.09149, 0.06767, 0.000548),
+        "N",
+        "per-motor thrust a r^2 + b r + c at PWM ratio r (battery-compensated), quadratic model",
+    )
+    motor_tau_s: float = fld(0.015, "s", "first-order motor/propeller response time (0 = none)")
+    battery_full_V: float = fld(4.15, "V", "battery voltage at rest, full")
+    battery_sag_Vps: float = fld(0.0008, "V/s", "slow discharge while the motors run")
+    battery_load_V: float = fld(0.35, "V", "voltage drop at full throttle on all motors")
+
+    # --- state estimate (Lighthouse + Kalman) ---
+    lighthouse_jitter_m: float = fld(
+        0.0005, "m", "white position noise SD per axis (0.7 mm RMS step-to-step)"
+    )
+    lighthouse_bias_m: float = fld(0.002, "m", "slowly varying position bias SD per axis")
+    lighthouse_bias_tau_s: float = fld(5.0, "s", "correlation time of the bias")
+    velocity_noise_mps: float = fld(0.003, "m/s", "white velocity-estimate noise SD per axis")
+    gyro_noise_radps: float = fld(0.002, "rad/s", "white gyro noise SD per axis")
+    estimate_delay_s: float = fld(0.0, "s", "age of the position estimate the controller uses")
+
+    # --- radio (setpoint transport) ---
+    radio_latency_s: float = fld(0.0, "s", "setpoint latency PC -> drone")
+    radio_jitter_s: float = fld(0.0, "s", "uniform extra latency 0..this")
+    radio_loss: float = fld(0.0, "1", "fraction of streamed setpoints lost")
+
+    # --- ground, crash ---
+    floor_z_m: float = fld(
+        -0.008, "m", "CoM height r_z of a drone standing on the board (stylus arm retracted)"
+    )
+    crash_tilt_deg: float = fld(75.0, "deg", "tilt beyond this is a crash (flipped)")
+    crash_normal_force_N: float = fld(3.0, "N", "board normal force beyond this is a crash")
+    crash_speed_mps: float = fld(1.5, "m/s", "hitting the floor faster than this is a crash")
+
+    # --- the paper's sequences ---
+    seq_takeoff_height_m: float = fld(0.25, "m", "high-level take-off height above the board")
+    seq_takeoff_duration_s: float = fld(2.0, "s", "high-level take-off duration")
+    seq_approach_height_m: float = fld(0.018, "m", "go_to the start this far above the board")
+    seq_goto_speed_mps: float = fld(0.2, "m/s", "speed of the go_to moves (duration rule)")
+    seq_settle_s: float = fld(1.0, "s", "wait after take-off and after the approach")
+    seq_hold_s: float = fld(1.75, "s", "hold the first full-state setpoint this long")
+    seq_land_duration_s: float = fld(2.0, "s", "high-level landing duration")
+    hl_speed_mps: float = fld(0.075, "m/s", "HL baseline: go_to speed per waypoint")
+    hl_loop_overhead_s: float = fld(0.0, "s", "HL baseline: extra host time per waypoint")

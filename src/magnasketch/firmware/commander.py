@@ -1,0 +1,121 @@
+"""Setpoints, their priority and the watchdog (``commander.c``, ``crtp_commander_generic.c``).
+
+- One setpoint slot with a timestamp and the priority of whoever wrote it: disabled 0, high-level
+  commander 1, streamed low-level (CRTP) 2. A write is accepted if its priority is at least the
+  current one; an accepted low-level setpoint stops the high-level planner.
+- ``notify_setpoint_stop(remain_valid_ms)`` relaxes the priority so the high-level commander can
+  take over, tells it the current state estimate, and ages the last low-level setpoint so that the
+  watchdog's shut-down comes ``remain_valid_ms`` later.
+- Watchdog on the setpoint's age: over 500 ms -> level out (x/y disabled, roll = pitch = 0, yaw
+  rate 0, z kept) and the priority drops to disabled; over 2 s -> the null setpoint (motors off).
+- The high-level commander writes its planner's setpoint every 10 ms while it has a plan; a
+  stopped planner writes the null setpoint.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from magnasketch.firmware.planner import IDLE, Planner
+
+PRIO_DISABLE, PRIO_HIGHLEVEL, PRIO_CRTP = 0, 1, 2
+WDT_STABILIZE_S = 0.5
+WDT_SHUTDOWN_S = 2.0
+
+NULL, FULL_STATE, POSITION, HIGHLEVEL, LEVEL = "null", "full_state", "position", "hl", "level"
+# controller-visible mode of each kind (x, y, z, attitude source); equal modes do not reset PIDs
+_MODE = {
+    NULL: ("off", "off", "off", "off"),
+    FULL_STATE: ("abs", "abs", "abs", "quat"),
+    POSITION: ("abs", "abs", "abs", "yaw"),
+    HIGHLEVEL: ("abs", "abs", "abs", "yaw"),
+    LEVEL: ("off", "off", "abs", "yawrate"),
+}
+
+
+class Setpoint:
+    """A decoded setpoint in the board frame: m, m/s, m/s^2, rad, rad/s; quaternion xyzw."""
+
+    __slots__ = ("kind", "pos", "vel", "acc", "yaw", "quat", "rates")
+
+    def __init__(
+        self,
+        kind: str,
+        pos: np.ndarray | None = None,
+        vel: np.ndarray | None = None,
+        acc: np.ndarray | None = None,
+        yaw: float = 0.0,
+        quat: np.ndarray | None = None,
+        rates: np.ndarray | None = None,
+    ) -> None:
+        self.kind = kind
+        self.pos = np.zeros(3) if pos is None else np.asarray(pos, float)
+        self.vel = np.zeros(3) if vel is None else np.asarray(vel, float)
+        self.acc = np.zeros(3) if acc is None else np.asarray(acc, float)
+        self.yaw = float(yaw)
+        self.quat = np.array([0.0, 0.0, 0.0, 1.0]) if quat is None else np.asarray(quat, float)
+        self.rates = np.zeros(3) if rates is None else np.asarray(rates, float)
+
+    @property
+    def mode(self) -> tuple[str, str, str, str]:
+        """The setpoint mode the controller compares to detect a mode change."""
+        return _MODE[self.kind]
+
+    @property
+    def is_null(self) -> bool:
+        """True for the motors-off setpoint."""
+        return self.kind == NULL
+
+
+class Commander:
+    """The commander of one drone, stepped at 100 Hz by the vehicle."""
+
+    def __init__(self) -> None:
+        self.planner = Planner()
+        self.slot = Setpoint(NULL)
+        self.stamp = 0.0
+        self.priority = PRIO_DISABLE
+        self.last_state = (np.zeros(3), np.zeros(3), 0.0)
+
+    def set_lowlevel(self, sp: Setpoint, t: float) -> bool:
+        """A streamed setpoint arrives; it preempts (stops) the high-level commander."""
+        if PRIO_CRTP < self.priority:
+            return False
+        self.slot, self.stamp, self.priority = sp, t, PRIO_CRTP
+        self.planner.stop()
+        return True
+
+    def notify_setpoint_stop(self, remain_valid_ms: float, t: float) -> None:
+        """Hand priority back to the high-level commander (see module doc)."""
+        pos, vel, yaw = self.last_state
+        self.planner.tell_state(pos, vel, yaw)
+        self.priority = PRIO_DISABLE
+        setback = min(WDT_SHUTDOWN_S - remain_valid_ms / 1000.0, t)
+        self.stamp = t - setback
+
+    def tell_state(self, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
+        """The latest state estimate (used by the planner when it is not flying)."""
+        self.last_state = (pos, vel, yaw)
+        if self.planner.state == IDLE:
+            self.planner.tell_state(pos, vel, yaw)
+
+    def step(self, t: float) -> Setpoint:
+        """The high-level commander's write, then the watchdog; returns the effective setpoint."""
+        if self.priority <= PRIO_HIGHLEVEL:
+            ev = self.planner.evaluate(t)
+            active = ev is not None
+            if active or self.priority == PRIO_HIGHLEVEL or self.slot.kind == HIGHLEVEL:
+                if ev is None:
+                    sp = Setpoint(NULL)
+                else:
+                    sp = Setpoint(HIGHLEVEL, ev[0], ev[1], ev[2], ev[3])
+                self.slot, self.stamp, self.priority = sp, t, PRIO_HIGHLEVEL
+        age = t - self.stamp
+        if age > WDT_SHUTDOWN_S:
+            return Setpoint(NULL)
+        if age > WDT_STABILIZE_S:
+            self.priority = PRIO_DISABLE
+            if self.slot.is_null:
+                return self.slot
+            return Setpoint(LEVEL, pos=self.slot.pos)
+        return self.slot

@@ -1,0 +1,112 @@
+"""The 1 kHz stabilizer loop with the plant inside it, compiled with numba.
+
+Each tick: on even ticks (500 Hz) the attitude/rate PID or the Mellinger controller runs and power
+distribution sets the four PWM values; the motors follow their commands with a first-order lag;
+one RK4 step of the plant advances the state; a standing drone is held by the floor; the stylus
+contact is recorded for the ink. The 100 Hz position loop and the commander run in Python between
+calls (see :mod:`magnasketch.sim.vehicle`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from magnasketch.firmware.mellinger import mellinger_step
+from magnasketch.firmware.pid import attitude_rate_step
+from magnasketch.firmware.power import distribute, pwm_to_u
+from magnasketch.model.dynamics import contact_info, rk4_step
+
+MODE_OFF, MODE_PID, MODE_MELLINGER = 0, 1, 2
+# command vector layout (set by the Python side every 10 ms)
+C_ROLL, C_PITCH, C_YAW, C_THRUST = 0, 1, 2, 3  # PID: desired legacy angles (deg), thrust PWM
+C_SP = 4  # Mellinger: 13 values (pos, vel, acc, yaw rad, rates rad/s)
+C_EST = 17  # Mellinger: 6 values (position, velocity estimate)
+C_XYABS = 23  # Mellinger: 1 if x/y are position-controlled
+N_CMD = 24
+# output per tick
+O_TIPX, O_TIPY, O_GAP, O_NORMAL = 0, 1, 2, 3
+N_OUT = 4
+# world-frame floor: [z, crash speed]; status flags returned
+F_CRASH_FLOOR = 1
+
+
+@njit(cache=True)
+def euler_legacy_deg(q):  # type: ignore[no-untyped-def]
+    """(roll, legacy pitch = -pitch, yaw) in degrees from a scalar-first quaternion (ZYX)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    sp = 2 * (w * y - z * x)
+    sp = 1.0 if sp > 1.0 else (-1.0 if sp < -1.0 else sp)
+    pitch = math.asin(sp)
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.array([math.degrees(roll), -math.degrees(pitch), math.degrees(yaw)])
+
+
+@njit(cache=True)
+def run_ticks(  # type: ignore[no-untyped-def]
+    x, p, h, n, tick0, mode, cmd, att_g, att_s, mel_g, mel_s, motor_p, motor_tau, pwm, u,
+    gyro_noise, floor_z, crash_speed, out,
+):  # fmt: skip
+    """Advance ``n`` ticks of ``h`` seconds from global tick ``tick0``. Mutates ``att_s``,
+    ``mel_s``, ``pwm`` (4, PWM counts), ``u`` (4, actual motor commands) and fills ``out``
+    (n, N_OUT). ``gyro_noise`` (n, 3) rad/s. Returns (x, flags)."""
+    ut = np.empty(4)
+    pwm_to_u(pwm, motor_p, ut)
+    alpha = 1.0 if motor_tau <= 0 else 1.0 - math.exp(-h / motor_tau)
+    dt_att = 2 * h
+    flags = 0
+    for i in range(n):
+        if (tick0 + i) % 2 == 0:
+            gyro = x[10:13] + gyro_noise[i]
+            if mode == MODE_OFF:
+                for j in range(4):
+                    pwm[j] = 0.0
+                att_s[:] = 0.0
+            else:
+                if mode == MODE_PID:
+                    thrust = cmd[C_THRUST]
+                    eul = euler_legacy_deg(x[3:7])
+                    cr, cp, cy = attitude_rate_step(
+                        att_g, att_s, eul, gyro * (180.0 / math.pi),
+                        cmd[C_ROLL], cmd[C_PITCH], cmd[C_YAW], dt_att,
+                    )  # fmt: skip
+                else:
+                    thrust, cr, cp, cy = mellinger_step(
+                        mel_g, mel_s, x[3:7], gyro, cmd[C_SP : C_SP + 13],
+                        cmd[C_EST : C_EST + 6], cmd[C_XYABS] > 0.5, dt_att,
+                    )  # fmt: skip
+                if thrust <= 0:
+                    for j in range(4):
+                        pwm[j] = 0.0
+                else:
+                    distribute(thrust, cr, cp, cy, pwm)
+            pwm_to_u(pwm, motor_p, ut)
+        for j in range(4):
+            u[j] += alpha * (ut[j] - u[j])
+        x = rk4_step(x, u, p, h)
+        if x[2] < floor_z:
+            if -x[9] > crash_speed:
+                flags |= F_CRASH_FLOOR
+            x[2] = floor_z
+            x[7] = 0.0
+            x[8] = 0.0
+            if x[9] < 0:
+                x[9] = 0.0
+            # standing on its legs: level, keep the heading
+            yaw = math.atan2(2 * (x[3] * x[6] + x[4] * x[5]), 1 - 2 * (x[5] ** 2 + x[6] ** 2))
+            x[3] = math.cos(yaw / 2)
+            x[4] = 0.0
+            x[5] = 0.0
+            x[6] = math.sin(yaw / 2)
+            x[10] = 0.0
+            x[11] = 0.0
+            x[12] = 0.0
+        c = contact_info(x, p)
+        out[i, O_TIPX] = c[0]
+        out[i, O_TIPY] = c[1]
+        out[i, O_GAP] = c[4]
+        out[i, O_NORMAL] = c[3]
+    return x, flags

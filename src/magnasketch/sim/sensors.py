@@ -1,0 +1,70 @@
+"""The onboard state estimate as the controller sees it: Lighthouse + Kalman, simplified.
+
+Position = truth + slowly varying bias (first-order Gauss-Markov, SD ``lighthouse_bias_m``,
+correlation time ``lighthouse_bias_tau_s``) + white jitter (SD ``lighthouse_jitter_m`` per axis).
+Velocity = truth + white noise. Attitude and gyro come from the IMU: truth (+ gyro noise, drawn by
+the vehicle). With ``noise = "none"`` the estimate is the truth. Board frame, m, m/s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from magnasketch.config.sim import SimConfig
+from magnasketch.errors import UserError
+
+NOISE_MODELS = ("lighthouse", "none")
+
+
+class LighthouseEstimator:
+    """Produces (position, velocity) estimates at the position-loop rate."""
+
+    def __init__(self, cfg: SimConfig, noise: str, rng: np.random.Generator, dt: float) -> None:
+        if noise not in NOISE_MODELS:
+            raise UserError(
+                f"unknown noise model {noise!r}: choose one of {', '.join(NOISE_MODELS)}"
+            )
+        self.on = noise == "lighthouse"
+        self.cfg = cfg
+        self.rng = rng
+        self.dt = dt
+        self.bias = (
+            rng.normal(0.0, cfg.lighthouse_bias_m, 3)
+            if self.on and cfg.lighthouse_bias_m > 0
+            else np.zeros(3)
+        )
+        self._phi = (
+            math.exp(-dt / cfg.lighthouse_bias_tau_s) if cfg.lighthouse_bias_tau_s > 0 else 0.0
+        )
+        nd = int(round(cfg.estimate_delay_s / dt))
+        self._hist: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=nd + 1)
+        self.pos = np.zeros(3)
+        self.vel = np.zeros(3)
+
+    @property
+    def variance(self) -> np.ndarray:
+        """Reported position variance per axis (m^2), like ``kalman.varPX/PY/PZ``."""
+        s = self.cfg.lighthouse_jitter_m if self.on else 1e-4
+        return np.full(3, s * s)
+
+    def reset(self) -> None:
+        """``kalman.resetEstimation``: forget history; the bias is a property of the system."""
+        self._hist.clear()
+
+    def update(self, true_pos: np.ndarray, true_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """New estimate from the true position and velocity."""
+        pos = np.array(true_pos, float)
+        vel = np.array(true_vel, float)
+        if self.on:
+            c = self.cfg
+            self.bias = self._phi * self.bias + math.sqrt(1 - self._phi**2) * self.rng.normal(
+                0.0, c.lighthouse_bias_m, 3
+            )
+            pos = pos + self.bias + self.rng.normal(0.0, c.lighthouse_jitter_m, 3)
+            vel = vel + self.rng.normal(0.0, c.velocity_noise_mps, 3)
+        self._hist.append((pos, vel))
+        self.pos, self.vel = self._hist[0]
+        return self.pos, self.vel

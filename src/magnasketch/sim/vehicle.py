@@ -1,0 +1,463 @@
+"""The virtual Crazyflie: firmware + 1 kHz physics + Lighthouse-like estimate + ink board.
+
+Interface (used by the simulator sequences and the CRTP-over-UDP ``sim-server``)::
+
+    cf = VirtualCrazyflie(cfg, seed=0, controller="pid", noise="lighthouse", truth=None,
+                          board_offset_m=0.0, start_xy=(0.0, 0.0))
+    cf.advance(dt_s)                      # run firmware + physics for dt_s (multiple of 1 ms)
+    cf.t                                  # simulation time (s)
+    cf.setpoint_full_state(pos, vel, acc, quat_xyzw, rates_radps)   # values as decoded onboard
+    cf.setpoint_position(x, y, z, yaw_deg)
+    cf.setpoint_stop(); cf.notify_setpoint_stop(remain_valid_ms)
+    cf.hl_takeoff(height_m, duration_s); cf.hl_land(height_m, duration_s)
+    cf.hl_go_to(x, y, z, yaw_rad, duration_s, relative=False); cf.hl_stop()
+    cf.set_param(name, value); cf.get_param(name)   # stabilizer.controller, commander.enHighLevel,
+                                                     # kalman.resetEstimation
+    cf.estimate() -> dict  (stateEstimate.x/y/z/vx/vy/vz/qx/qy/qz/qw, kalman.varPX/PY/PZ, pm.vbat)
+    cf.motors() -> (4,) PWM ratios in [0, 1];  cf.true_state() -> (13,) [r, q (wxyz), v, w]
+    cf.contact() -> dict(tip=(x, y, z), normal_force_N=..., inking=bool)
+    cf.crashed, cf.status;  cf.board.render_png(path);  cf.log_row(mode) -> FLIGHTLOG_HEADER row
+
+:func:`quantize_full_state` applies what the radio transport does to a full-state setpoint (int16
+of mm, mm/s, mm/s^2 and mrad/s, truncated; the quaternion through cflib's 32-bit compression).
+
+Everything is in the board frame (x right, y up, z up, m; z = 0 is "stylus tip just touches the
+board" for a level drone). The floor: the drone starts, and lands, standing on the board on its
+legs with the stylus arm retracted, its CoM reference at ``sim.floor_z_m`` (a kinematic floor
+at that height holds it while the thrust is below its weight). Motor commands reach the plant
+through the firmware's power distribution and the motor curve of :mod:`magnasketch.firmware.power`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from magnasketch.config import Config
+from magnasketch.config.model import ModelParams
+from magnasketch.errors import UserError
+from magnasketch.firmware import stabilizer as S
+from magnasketch.firmware.commander import (
+    FULL_STATE,
+    LEVEL,
+    NULL,
+    POSITION,
+    Commander,
+    Setpoint,
+)
+from magnasketch.firmware.mellinger import N_MEL_STATE, mellinger_gains, mellinger_reset
+from magnasketch.firmware.pid import N_ATT_STATE, PositionController, attitude_gains
+from magnasketch.firmware.power import motor_params
+from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES
+from magnasketch.model import params as P
+from magnasketch.sim.board import InkBoard
+from magnasketch.sim.sensors import LighthouseEstimator
+
+CONTROLLERS = {"pid": 1, "mellinger": 2}
+FRAME_HZ = 100.0
+
+
+def quantize_full_state(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    acc: np.ndarray,
+    quat_xyzw: np.ndarray,
+    rates_radps: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What the firmware decodes from cflib's ``send_full_state_setpoint`` for these values."""
+
+    def q16(v: np.ndarray) -> np.ndarray:
+        mm = np.trunc(np.asarray(v, float) * 1000.0)
+        return np.clip(mm, -32767, 32767) / 1000.0
+
+    return q16(pos), q16(vel), q16(acc), _quat_roundtrip(quat_xyzw), q16(rates_radps)
+
+
+def _quat_roundtrip(q: np.ndarray) -> np.ndarray:
+    """Smallest-three quaternion compression (9 bits + sign per component), then decompression."""
+    q = np.asarray(q, float)
+    q = q / np.linalg.norm(q)
+    i = int(np.argmax(np.abs(q)))
+    if q[i] < 0:
+        q = -q
+    out = np.zeros(4)
+    s = 0.0
+    for j in range(4):
+        if j == i:
+            continue
+        mag = min(int(abs(q[j]) * math.sqrt(2.0) * 511 + 0.5), 511)
+        out[j] = math.copysign(mag / 511 / math.sqrt(2.0), q[j])
+        s += out[j] ** 2
+    out[i] = math.sqrt(max(0.0, 1.0 - s))
+    return out
+
+
+def _yaw_of_quat_xyzw(q: np.ndarray) -> float:
+    x, y, z, w = q
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+class VirtualCrazyflie:
+    """A simulated Crazyflie standing on the board at ``start_xy`` (see the module doc)."""
+
+    def __init__(
+        self,
+        cfg: Config,
+        *,
+        seed: int = 0,
+        controller: str = "pid",
+        noise: str = "lighthouse",
+        truth: ModelParams | None = None,
+        board_offset_m: float = 0.0,
+        start_xy: tuple[float, float] = (0.0, 0.0),
+        ink_extent: tuple[float, float, float, float] | None = None,
+    ) -> None:
+        if controller not in CONTROLLERS:
+            raise UserError(f"unknown controller {controller!r}: choose pid or mellinger")
+        sc = cfg.sim
+        self.cfg = cfg
+        self.model = truth if truth is not None else cfg.model
+        self.p = P.pack(self.model, board_offset_m)
+        self.board_offset_m = float(board_offset_m)
+        self.h = 1.0 / sc.physics_hz
+        tpf = sc.physics_hz / FRAME_HZ
+        if abs(tpf - round(tpf)) > 1e-9 or round(tpf) % 2:
+            raise UserError("sim.physics_hz must be an even multiple of 100 Hz (e.g. 1000)")
+        self.ticks_per_frame = int(round(tpf))
+        self.rng = np.random.default_rng(seed)
+        self.tick = 0
+        self.x = np.zeros(13)
+        self.x[0], self.x[1], self.x[2], self.x[3] = start_xy[0], start_xy[1], sc.floor_z_m, 1.0
+        self.controller = controller
+        self.commander = Commander()
+        self.estimator = LighthouseEstimator(sc, noise, self.rng, 1.0 / FRAME_HZ)
+        self.poscon = PositionController(sc, FRAME_HZ)
+        self.att_g = attitude_gains(sc)
+        self.att_s = np.zeros(N_ATT_STATE)
+        self.mel_g = mellinger_gains(sc, float(self.p[P.MASS]))
+        self.mel_s = np.zeros(N_MEL_STATE)
+        mellinger_reset(self.mel_s)
+        self.motor_p = motor_params(sc, self.model.kt_N)
+        self.pwm = np.zeros(4)
+        self.u = np.zeros(4)
+        self.cmd = np.zeros(S.N_CMD)
+        self.mode = S.MODE_OFF
+        self._prev_mode: tuple[str, ...] | None = None
+        self._yaw_des = 0.0
+        self.sp = Setpoint(NULL)
+        self._out = np.zeros((self.ticks_per_frame, S.N_OUT))
+        self._last_contact = np.zeros(S.N_OUT)
+        self._radio: deque[tuple[float, object]] = deque()
+        self._motor_on_s = 0.0
+        self.params: dict[str, float] = {
+            "stabilizer.controller": float(CONTROLLERS[controller]),
+            "commander.enHighLevel": 1.0,
+            "kalman.resetEstimation": 0.0,
+        }
+        self.crashed = False
+        self.status = "ok"
+        self.max_normal_N = 0.0
+        if ink_extent is None:
+            b = cfg.board
+            ink_extent = (-b.width_m / 2, b.width_m / 2, -b.height_m / 2, b.height_m / 2)
+        self.board = InkBoard(ink_extent, sc.ink_resolution_m, sc.ink_width_m, sc.ink_gap_m)
+        self.estimator.update(self.x[0:3], self.x[7:10])
+        self._last_contact[:] = self._contact_now()
+
+    # ------------------------------------------------------------------ time
+    @property
+    def t(self) -> float:
+        """Simulation time (s)."""
+        return self.tick * self.h
+
+    def advance(self, dt_s: float) -> None:
+        """Run the firmware and the physics for ``dt_s`` seconds (rounded to whole ticks)."""
+        n = int(round(dt_s / self.h))
+        while n > 0:
+            phase = self.tick % self.ticks_per_frame
+            if phase == 0:
+                self._frame()
+            k = min(n, self.ticks_per_frame - phase)
+            self._run(k)
+            n -= k
+
+    def _run(self, k: int) -> None:
+        sc = self.cfg.sim
+        noise = (
+            self.rng.normal(0.0, sc.gyro_noise_radps, (k, 3))
+            if self.estimator.on and sc.gyro_noise_radps > 0
+            else np.zeros((k, 3))
+        )
+        out = self._out[:k]
+        mode = S.MODE_OFF if self.crashed else self.mode
+        self.x, flags = S.run_ticks(
+            self.x, self.p, self.h, k, self.tick, mode, self.cmd, self.att_g, self.att_s,
+            self.mel_g, self.mel_s, self.motor_p, sc.motor_tau_s, self.pwm, self.u, noise,
+            sc.floor_z_m, sc.crash_speed_mps, out,
+        )  # fmt: skip
+        self.tick += k
+        if self.pwm.any():
+            self._motor_on_s += k * self.h
+        self.board.add(out[:, S.O_TIPX], out[:, S.O_TIPY], out[:, S.O_GAP])
+        self._last_contact[:] = out[k - 1]
+        self.max_normal_N = max(self.max_normal_N, float(out[:, S.O_NORMAL].max()))
+        if not self.crashed:
+            self._check_crash(flags, float(out[:, S.O_NORMAL].max()))
+
+    def _check_crash(self, flags: int, normal: float) -> None:
+        sc, fl = self.cfg.sim, self.cfg.flight
+        reason = ""
+        if flags & S.F_CRASH_FLOOR:
+            reason = "hit the floor too fast"
+        elif normal > sc.crash_normal_force_N:
+            reason = f"hit the board hard ({normal:.1f} N)"
+        elif self.tilt_deg() > sc.crash_tilt_deg:
+            reason = f"flipped (tilt {self.tilt_deg():.0f} deg)"
+        elif np.any(self.x[0:3] < np.array(fl.volume_min_m) - 0.05) or np.any(
+            self.x[0:3] > np.array(fl.volume_max_m) + 0.05
+        ):
+            reason = "left the flight volume"
+        elif not np.all(np.isfinite(self.x)):
+            reason = "numerical blow-up"
+        if reason:
+            self.crashed = True
+            self.status = f"crashed: {reason} at t = {self.t:.2f} s"
+            self.pwm[:] = 0.0
+
+    # ------------------------------------------------------------------ firmware frame (100 Hz)
+    def _frame(self) -> None:
+        t = self.t
+        while self._radio and self._radio[0][0] <= t + 1e-12:
+            _, fn = self._radio.popleft()
+            fn()  # type: ignore[operator]
+        pos, vel = self.estimator.update(self.x[0:3], self.x[7:10])
+        yaw = self._yaw_true()
+        self.commander.tell_state(pos, vel, yaw)
+        sp = self.commander.step(t)
+        self.sp = sp
+        changed = sp.mode != self._prev_mode
+        self._prev_mode = sp.mode
+        if sp.is_null or self.crashed:
+            self.mode = S.MODE_OFF
+            self._reset_controllers()
+            self._yaw_des = math.degrees(yaw)
+            return
+        if changed:
+            self._reset_controllers()
+        if self.controller == "pid":
+            self._pid_frame(sp, pos, vel, yaw)
+        else:
+            self._mellinger_frame(sp, pos, vel, yaw)
+
+    def _reset_controllers(self) -> None:
+        self.poscon.reset()
+        self.att_s[:] = 0.0
+        mellinger_reset(self.mel_s)
+
+    def _pid_frame(self, sp: Setpoint, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
+        self.mode = S.MODE_PID
+        if sp.kind == FULL_STATE:
+            self._yaw_des = math.degrees(_yaw_of_quat_xyzw(sp.quat))
+        elif sp.kind != LEVEL:
+            self._yaw_des = math.degrees(sp.yaw)
+        xy = sp.kind != LEVEL
+        thrust, roll, pitch = self.poscon.update(
+            (sp.pos[0], sp.pos[1], sp.pos[2]), (xy, xy, True), (0.0, 0.0, 0.0), pos, vel, yaw
+        )
+        if not xy:
+            roll = pitch = 0.0
+        c = self.cmd
+        c[S.C_ROLL], c[S.C_PITCH], c[S.C_YAW], c[S.C_THRUST] = roll, pitch, self._yaw_des, thrust
+
+    def _mellinger_frame(self, sp: Setpoint, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
+        self.mode = S.MODE_MELLINGER
+        c = self.cmd
+        c[S.C_SP : S.C_SP + 3] = sp.pos
+        c[S.C_SP + 3 : S.C_SP + 6] = sp.vel if sp.kind != LEVEL else 0.0
+        c[S.C_SP + 6 : S.C_SP + 9] = sp.acc if sp.kind != LEVEL else 0.0
+        if sp.kind == FULL_STATE:
+            c[S.C_SP + 9] = _yaw_of_quat_xyzw(sp.quat)
+            c[S.C_SP + 10 : S.C_SP + 13] = sp.rates
+        else:
+            c[S.C_SP + 9] = sp.yaw
+            c[S.C_SP + 10 : S.C_SP + 13] = 0.0
+        c[S.C_EST : S.C_EST + 3] = pos
+        c[S.C_EST + 3 : S.C_EST + 6] = vel
+        c[S.C_XYABS] = 0.0 if sp.kind == LEVEL else 1.0
+
+    # ------------------------------------------------------------------ commander inputs
+    def _send(self, fn: object, streamed: bool = False) -> None:
+        sc = self.cfg.sim
+        if streamed and sc.radio_loss > 0 and self.rng.random() < sc.radio_loss:
+            return
+        delay = sc.radio_latency_s + (
+            self.rng.uniform(0, sc.radio_jitter_s) if sc.radio_jitter_s > 0 else 0.0
+        )
+        if delay <= 0:
+            fn()  # type: ignore[operator]
+            return
+        arrive = self.t + delay
+        if self._radio and arrive < self._radio[-1][0]:
+            arrive = self._radio[-1][0]  # the link keeps packet order
+        self._radio.append((arrive, fn))
+
+    def setpoint_full_state(
+        self,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        acc: np.ndarray,
+        quat_xyzw: np.ndarray,
+        rates_radps: np.ndarray,
+    ) -> None:
+        """A streamed full-state setpoint (values as decoded onboard, see quantize_full_state)."""
+        sp = Setpoint(FULL_STATE, pos, vel, acc, quat=quat_xyzw, rates=rates_radps)
+        self._send(lambda: self.commander.set_lowlevel(sp, self.t), streamed=True)
+
+    def setpoint_position(self, x: float, y: float, z: float, yaw_deg: float) -> None:
+        """A streamed position setpoint (m, deg)."""
+        sp = Setpoint(POSITION, np.array([x, y, z], float), yaw=math.radians(yaw_deg))
+        self._send(lambda: self.commander.set_lowlevel(sp, self.t), streamed=True)
+
+    def setpoint_stop(self) -> None:
+        """The stop setpoint: motors off immediately (a drone in the air falls)."""
+        self._send(lambda: self.commander.set_lowlevel(Setpoint(NULL), self.t))
+
+    def notify_setpoint_stop(self, remain_valid_ms: float = 0.0) -> None:
+        """Streaming stops: hand priority back to the high-level commander."""
+        self._send(lambda: self.commander.notify_setpoint_stop(remain_valid_ms, self.t))
+
+    def hl_takeoff(self, height_m: float, duration_s: float) -> None:
+        """High-level take-off to absolute ``height_m`` (board frame z) in ``duration_s``."""
+        self._send(lambda: self.commander.planner.takeoff(height_m, duration_s, self.t))
+
+    def hl_land(self, height_m: float, duration_s: float) -> None:
+        """High-level landing to absolute ``height_m``, then motors off."""
+        self._send(lambda: self.commander.planner.land(height_m, duration_s, self.t))
+
+    def hl_go_to(
+        self,
+        x: float,
+        y: float,
+        z: float,
+        yaw_rad: float,
+        duration_s: float,
+        relative: bool = False,
+    ) -> None:
+        """High-level go_to (m, rad, s)."""
+        self._send(
+            lambda: self.commander.planner.go_to(x, y, z, yaw_rad, duration_s, self.t, relative)
+        )
+
+    def hl_stop(self) -> None:
+        """High-level stop: the planner asks for motors off."""
+        self._send(self.commander.planner.stop)
+
+    def set_param(self, name: str, value: float) -> None:
+        """Set a firmware parameter (KeyError for unknown names)."""
+        if name not in self.params:
+            raise KeyError(f"unknown parameter {name}")
+        v = float(value)
+        if name == "stabilizer.controller":
+            names = {1: "pid", 2: "mellinger"}
+            if int(v) not in names:
+                raise ValueError("stabilizer.controller must be 1 (PID) or 2 (Mellinger)")
+            self.controller = names[int(v)]
+            self._reset_controllers()
+        elif name == "kalman.resetEstimation" and v != 0:
+            self.estimator.reset()
+            v = 0.0
+        self.params[name] = v
+
+    def get_param(self, name: str) -> float:
+        """Read a firmware parameter (KeyError for unknown names)."""
+        return self.params[name]
+
+    # ------------------------------------------------------------------ telemetry
+    def _yaw_true(self) -> float:
+        w, x, y, z = self.x[3:7]
+        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+    def tilt_deg(self) -> float:
+        """Angle between body z and world z (deg)."""
+        w, x, y, z = self.x[3:7]
+        c = 1 - 2 * (x * x + y * y)
+        return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+    def euler_deg(self) -> tuple[float, float, float]:
+        """True roll, pitch, yaw (deg, ZYX, standard signs)."""
+        e = S.euler_legacy_deg(self.x[3:7])
+        return float(e[0]), float(-e[1]), float(e[2])
+
+    @property
+    def vbat(self) -> float:
+        """Battery voltage (V): slow discharge while flying plus a drop with the load."""
+        sc = self.cfg.sim
+        load = float(self.pwm.mean()) / 65535.0
+        return sc.battery_full_V - sc.battery_sag_Vps * self._motor_on_s - sc.battery_load_V * load
+
+    def estimate(self) -> dict[str, float]:
+        """The onboard estimate as logged by the firmware."""
+        e = self.estimator
+        w, x, y, z = self.x[3:7]
+        var = e.variance
+        return {
+            "stateEstimate.x": float(e.pos[0]),
+            "stateEstimate.y": float(e.pos[1]),
+            "stateEstimate.z": float(e.pos[2]),
+            "stateEstimate.vx": float(e.vel[0]),
+            "stateEstimate.vy": float(e.vel[1]),
+            "stateEstimate.vz": float(e.vel[2]),
+            "stateEstimate.qx": float(x),
+            "stateEstimate.qy": float(y),
+            "stateEstimate.qz": float(z),
+            "stateEstimate.qw": float(w),
+            "kalman.varPX": float(var[0]),
+            "kalman.varPY": float(var[1]),
+            "kalman.varPZ": float(var[2]),
+            "pm.vbat": self.vbat,
+        }
+
+    def motors(self) -> np.ndarray:
+        """(4,) motor PWM ratios in [0, 1] (M1..M4)."""
+        return self.pwm / 65535.0
+
+    def true_state(self) -> np.ndarray:
+        """(13,) true state [r, q (scalar first), v, w] in the board frame."""
+        return self.x.copy()
+
+    def _contact_now(self) -> np.ndarray:
+        from magnasketch.model.dynamics import contact_info
+
+        c = contact_info(self.x, self.p)
+        return np.array([c[0], c[1], c[4], c[3]])
+
+    def contact(self) -> dict[str, object]:
+        """Stylus tip (board frame, m; z on the board when touching), normal force (N), inking."""
+        c = self._last_contact
+        gap = float(c[S.O_GAP])
+        tipz = self.board_offset_m + gap
+        return {
+            "tip": (float(c[S.O_TIPX]), float(c[S.O_TIPY]), tipz),
+            "normal_force_N": float(c[S.O_NORMAL]),
+            "inking": gap < self.cfg.sim.ink_gap_m,
+        }
+
+    def log_row(self, mode: str | int) -> list[float]:
+        """One row of :data:`magnasketch.flightlog.FLIGHTLOG_HEADER` for the current instant."""
+        mi = MODES.index(mode) if isinstance(mode, str) else int(mode)
+        sp = self.sp
+        nan = math.nan
+        spv = [nan] * 6 if sp.is_null else [*sp.pos, *sp.vel]
+        e = self.estimator
+        r, pch, yw = self.euler_deg()
+        c = self.contact()
+        tip = c["tip"]
+        row = [
+            self.t, float(mi), *spv, *e.pos, *e.vel, *self.x[0:3], *self.x[3:7], r, pch, yw,
+            *self.motors(), self.vbat, c["normal_force_N"], tip[0], tip[1], tip[2],  # type: ignore[index]
+            1.0 if c["inking"] else 0.0,
+        ]  # fmt: skip
+        assert len(row) == len(FLIGHTLOG_HEADER)
+        return [float(v) for v in row]
