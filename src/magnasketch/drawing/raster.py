@@ -120,11 +120,11 @@ def mask_strokes(
     if not ink.any():
         raise UserError(f"{what} has only specks smaller than {min_blob_px} pixels: no strokes")
     skel = skeletonize(ink, method=method)
+    dist = ndimage.distance_transform_edt(ink)
+    width = 2.0 * float(np.median(dist[skel])) if skel.any() else 1.0
     if spur_px < 0:
-        dist = ndimage.distance_transform_edt(ink)
-        width = 2.0 * float(np.median(dist[skel])) if skel.any() else 1.0
         spur_px = 1.5 * width
-    strokes = skeleton_strokes(skel, spur_px)
+    strokes = skeleton_strokes(skel, spur_px, junction_px=width)
     if not strokes:
         raise UserError(f"{what}: no strokes found in the ink")
     return [simplify(s, smooth_px) for s in strokes]

@@ -138,6 +138,42 @@ def _prune_spurs(g: _Graph, spur_px: float) -> None:
             break
 
 
+def _contract_junctions(g: _Graph, max_px: float) -> None:
+    """Merge junctions joined by an edge shorter than ``max_px`` (an X crossing skeletonises
+    into two T junctions a stroke width apart: as one node it has even degree)."""
+    d = _degrees(g)
+    parent = list(range(len(g.pos)))
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    merged = False
+    for e in g.edges:
+        u, v, pts, alive = e
+        if alive and u != v and d[u] >= 3 and d[v] >= 3 and _length(pts) < max_px:
+            ru, rv = find(u), find(v)
+            if ru != rv:
+                parent[rv] = ru
+            e[3] = False
+            merged = True
+    if not merged:
+        return
+    groups: dict[int, list[int]] = {}
+    for x in range(len(g.pos)):
+        groups.setdefault(find(x), []).append(x)
+    for root, members in groups.items():
+        if len(members) > 1:
+            g.pos[root] = np.mean([g.pos[m] for m in members], axis=0)
+    for e in g.edges:
+        if e[3]:
+            e[0], e[1] = find(e[0]), find(e[1])
+            e[2] = e[2].copy()
+            e[2][0], e[2][-1] = g.pos[e[0]], g.pos[e[1]]
+
+
 def _direction(p: np.ndarray, at_start: bool) -> np.ndarray:
     k = min(6, len(p) - 1)
     v = p[k] - p[0] if at_start else p[-1] - p[-1 - k]
@@ -247,9 +283,18 @@ def _cut(circuit: list[tuple[int, bool]], edges) -> list[np.ndarray]:
     return strokes
 
 
-def skeleton_strokes(skel: np.ndarray, spur_px: float) -> list[np.ndarray]:
-    """Strokes (pixel coordinates x = column, y = row, y down) covering the skeleton once."""
+def skeleton_strokes(
+    skel: np.ndarray, spur_px: float, junction_px: float = 0.0
+) -> list[np.ndarray]:
+    """Strokes (pixel coordinates x = column, y = row, y down) covering the skeleton once.
+
+    ``spur_px``: prune free-end branches shorter than this; ``junction_px``: merge junctions
+    closer than this along the skeleton.
+    """
     g, dots = _pixel_graph(np.asarray(skel, bool))
     _prune_spurs(g, spur_px)
+    if junction_px > 0:
+        _contract_junctions(g, junction_px)
+        _prune_spurs(g, spur_px)
     strokes = _euler_strokes(g)
     return strokes + [np.vstack([d, d]) for d in dots]
