@@ -81,7 +81,7 @@ def read_reference(path: str | Path, dt: float = 0.01) -> Reference:
         return Reference(
             t=d[:, 0], pos=d[:, 1:4], vel=d[:, 4:7], acc=d[:, 7:10], yaw=d[:, 10], pen=d[:, 11]
         )
-    if all(c in names for c in PAPER_HEADER):
+    if any(c in names for c in PAPER_HEADER[3:]):
         idx = require_columns(names, PAPER_HEADER, what)
         if len(data) < 2:
             raise UserError(f"{what} needs at least two rows")

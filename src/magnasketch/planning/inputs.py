@@ -15,7 +15,7 @@ from magnasketch.reference import PAPER_HEADER, Reference
 
 
 def is_reference_csv(spec: str) -> bool:
-    """True if ``spec`` names a CSV whose header is a reference (ours or the paper's 12 columns)."""
+    """True if ``spec`` names a CSV whose header marks a reference (ours or the paper's)."""
     p = Path(spec)
     if p.suffix.lower() != ".csv" or not p.is_file():
         return False
@@ -24,7 +24,9 @@ def is_reference_csv(spec: str) -> bool:
             header = [c.strip() for c in next(csv.reader(f), [])]
     except (OSError, UnicodeDecodeError):
         return False
-    return ("t" in header and "pen" in header) or all(c in header for c in PAPER_HEADER)
+    # A time column, or the paper's velocity names, mark a timed reference (then read_reference
+    # names any missing column); plain x,y CSVs are point lists for the drawing stage.
+    return "t" in header or any(c in header for c in PAPER_HEADER[3:])
 
 
 def load_drawing_input(spec: str, cfg: Config) -> Drawing:

@@ -95,9 +95,13 @@ class Sampled:
 def sample_chain(segments: list[Segment], dt: float) -> Sampled:
     """Sample the segments, played one after another, at ``t = k dt`` up to the end (inclusive).
 
+    Each segment is padded to a whole number of samples by holding its end state.
+
     Samples a finite-difference velocity/acceleration where a segment has none (NaN).
     """
-    durations = np.array([seg.duration for seg in segments])
+    # Each segment is padded to a whole number of samples (holding its end state), so every
+    # segment's first and last states, e.g. a stroke's exact end point, are sampled.
+    durations = np.array([np.ceil(seg.duration / dt - 1e-9) * dt for seg in segments])
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     total = float(starts[-1])
     n = int(np.ceil(total / dt - 1e-9)) + 1
@@ -114,6 +118,12 @@ def sample_chain(segments: list[Segment], dt: float) -> Sampled:
         p, v, a = seg.evaluate(t[rows] - starts[j])
         pos[rows], vel[rows], acc[rows] = p, v, a
         pen[rows] = seg.pen
+    # A sample on a boundary is in both segments: the stylus is down there if either says so
+    # (the last point of a stroke, the first of a dwell).
+    for j in range(1, len(segments)):
+        k = int(round(starts[j] / dt))
+        if k < n:
+            pen[k] = max(segments[j - 1].pen, segments[j].pen)
     if np.isnan(vel).any():
         vel = np.gradient(pos, dt, axis=0)
         acc = np.gradient(vel, dt, axis=0)

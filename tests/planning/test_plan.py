@@ -1,0 +1,138 @@
+"""The planned reference, written and read back: the issue's "must show" checks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from magnasketch.config import load_config
+from magnasketch.drawing import Drawing
+from magnasketch.planning import plan, plan_reference
+from magnasketch.planning.segments import HOLD, LIFT, LOWER, TRANSIT
+from magnasketch.reference import read_reference, write_reference
+
+from .helpers import sample_drawing, strokes_in_order
+
+CFG = load_config()
+P = CFG.planning
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory: pytest.TempPathFactory):
+    drawing = sample_drawing()
+    result = plan(drawing, CFG)
+    path = tmp_path_factory.mktemp("plan") / "reference.csv"
+    write_reference(result.reference, path)
+    return drawing, result, read_reference(path)
+
+
+def test_sampling_is_uniform_at_dt(planned) -> None:
+    _, _, ref = planned
+    assert np.allclose(np.diff(ref.t), P.dt_s, atol=1e-9)
+    assert ref.t[0] == 0
+
+
+def test_speed_and_acceleration_within_limits(planned) -> None:
+    _, _, ref = planned
+    speed = np.linalg.norm(ref.vel, axis=1)
+    down = ref.pen > 0.5
+    assert speed[down].max() <= P.speed_mps * (1 + 1e-6)
+    assert speed.max() <= max(P.transit_speed_mps, P.lift_speed_mps, P.speed_mps) * (1 + 1e-6)
+    assert np.linalg.norm(ref.acc, axis=1).max() <= P.accel_mps2 * (1 + 1e-6)
+    # the same holds for what the positions imply, not only the columns
+    fd_speed = np.linalg.norm(np.diff(ref.pos, axis=0), axis=1) / ref.dt
+    assert fd_speed.max() <= P.transit_speed_mps * (1 + 1e-6)
+    fd_acc = np.linalg.norm(np.diff(ref.pos, 2, axis=0), axis=1) / ref.dt**2
+    assert fd_acc.max() <= P.accel_mps2 * (1 + 1e-3)
+
+
+def test_position_continuous_and_columns_consistent(planned) -> None:
+    _, _, ref = planned
+    v_max = max(P.transit_speed_mps, P.lift_speed_mps, P.speed_mps)
+    jumps = np.linalg.norm(np.diff(ref.pos, axis=0), axis=1)
+    assert jumps.max() <= v_max * ref.dt * (1 + 1e-6)
+    fd_v = np.diff(ref.pos, axis=0) / ref.dt
+    assert np.abs(fd_v - 0.5 * (ref.vel[1:] + ref.vel[:-1])).max() < P.accel_mps2 * ref.dt
+    # velocity never steps: no change larger than a_max * dt between samples
+    assert np.linalg.norm(np.diff(ref.vel, axis=0), axis=1).max() <= P.accel_mps2 * ref.dt * 1.001
+
+
+def test_stylus_up_on_pen_up_moves_and_pressed_while_drawing(planned) -> None:
+    _, result, ref = planned
+    for kind, t0, t1, _ in result.spans:
+        inside = (ref.t > t0 + 1e-9) & (ref.t < t1 - 1e-9)
+        z = ref.pos[inside, 2]
+        if kind in (HOLD, TRANSIT):
+            assert np.all(z >= P.lift_height_m - 1e-12), kind
+            assert np.all(ref.pen[inside] == 0)
+        elif kind in (LIFT, LOWER):
+            assert np.all(ref.pen[inside] == 0)
+            assert np.all((z >= -P.preload_m - 1e-12) & (z <= P.lift_height_m + 1e-12))
+    down = ref.pen > 0.5
+    assert np.allclose(ref.pos[down, 2], -P.preload_m)
+    assert np.abs(ref.vel[down, 2]).max() < 1e-9
+
+
+def test_every_stroke_traversed_completely_in_order(planned) -> None:
+    drawing, _, ref = planned
+    tol = P.junction_deviation_m + P.speed_mps * ref.dt / 2 + 1e-6
+    assert strokes_in_order(ref, drawing, tol)
+    # the check can fail: reversing one stroke breaks it
+    flipped = Drawing(strokes=(drawing.strokes[0], drawing.strokes[1][::-1], *drawing.strokes[2:]))
+    assert not strokes_in_order(ref, flipped, tol)
+
+
+def test_starts_and_ends_hovering_above_the_strokes(planned) -> None:
+    drawing, result, ref = planned
+    first, last = drawing.strokes[0][0], drawing.strokes[-1][-1]
+    assert np.allclose(ref.pos[0], [*first, P.lift_height_m])
+    assert np.allclose(ref.pos[-1], [*last, P.lift_height_m])
+    assert np.allclose(ref.vel[[0, -1]], 0) and np.all(ref.yaw == 0)
+    assert result.summary.lifts == len(drawing.strokes) - 1
+    assert result.summary.strokes == len(drawing.strokes)
+
+
+def test_summary_matches_the_samples(planned) -> None:
+    drawing, result, ref = planned
+    s = result.summary
+    assert s.duration_s == pytest.approx(ref.t[-1])
+    assert s.pen_down_s + s.pen_up_s == pytest.approx(s.duration_s)
+    assert s.pen_down_length_m == pytest.approx(drawing.pen_down_m, rel=0.01)
+    assert s.max_pen_down_speed_mps == pytest.approx(P.speed_mps, rel=1e-3)
+    assert s.max_accel_mps2 <= P.accel_mps2 * (1 + 1e-6)
+    assert 0 < s.max_tilt_deg < 5
+
+
+def test_overrides_change_timing() -> None:
+    d = Drawing(strokes=(np.array([[-0.1, 0.0], [0.1, 0.0]]),))
+    slow = plan(d, CFG, speed_mps=0.05)
+    fast = plan(d, CFG, speed_mps=0.2, accel_mps2=1.0)
+    assert slow.summary.max_pen_down_speed_mps == pytest.approx(0.05, rel=1e-3)
+    assert fast.summary.duration_s < slow.summary.duration_s
+    fine = plan_reference(d, CFG, dt_s=0.005)
+    assert np.allclose(np.diff(fine.t), 0.005)
+
+
+def test_dot_stroke_touches_down_and_lifts() -> None:
+    d = Drawing(strokes=(np.array([[0.0, 0.0]]), np.array([[0.05, 0.0], [0.06, 0.0]])))
+    result = plan(d, CFG)
+    assert result.summary.strokes == 2
+    assert [k for k, *_ in result.spans].count("dwell") == 2
+
+
+def test_paper_profiles_are_faster_but_break_the_acceleration_limit(tmp_path: Path) -> None:
+    d = sample_drawing()
+    trap = plan(d, CFG).summary
+    fd = plan(d, CFG, "finite-difference").summary
+    ic = plan(d, CFG, "inverse-curvature").summary
+    assert fd.max_pen_down_speed_mps == pytest.approx(P.speed_mps, rel=0.02)
+    assert fd.pen_down_s < trap.pen_down_s
+    assert fd.max_accel_mps2 > 5 * P.accel_mps2  # instant starts and corners
+    assert ic.max_pen_down_speed_mps <= P.speed_mps * 1.02
+    assert ic.pen_down_s > fd.pen_down_s  # slower on curves
+    ref = plan_reference(d, CFG, "fd")
+    write_reference(ref, tmp_path / "fd.csv")
+    back = read_reference(tmp_path / "fd.csv")
+    assert strokes_in_order(back, d, P.speed_mps * back.dt)

@@ -1,0 +1,83 @@
+"""Speed profiles: the limits hold between grid points too, and straight moves are trapezoids."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from magnasketch.planning.path import clean_polyline, line_path, rounded_path, split_at_cusps
+from magnasketch.planning.profile import plan_speed
+from magnasketch.planning.segments import Motion
+
+from .helpers import figure8
+
+
+def _motion(points2d: np.ndarray, v: float, a: float, dev: float = 0.0005) -> Motion:
+    p = np.column_stack([points2d, np.zeros(len(points2d))])
+    path = rounded_path(p, dev)
+    return Motion("stroke", path, plan_speed(path, v, a, 0.7, 0.0005), pen=1)
+
+
+def _dense_kinematics(m: Motion, n: int = 20001) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    tau = np.linspace(0, m.duration, n)
+    return m.evaluate(tau)
+
+
+@pytest.mark.parametrize(
+    ("length", "v", "a", "expected"),
+    [
+        (0.2, 0.1, 0.5, 0.2 / 0.1 + 0.1 / 0.5),  # trapezoid: L/v + v/a
+        (0.004, 0.1, 0.5, 2 * np.sqrt(0.004 / 0.5)),  # triangle: 2 sqrt(L/a)
+    ],
+)
+def test_straight_move_is_time_optimal(length: float, v: float, a: float, expected: float) -> None:
+    path = line_path(np.zeros(3), np.array([length, 0.0, 0.0]))
+    prof = plan_speed(path, v, a, 0.7, 0.0005)
+    assert prof.duration == pytest.approx(expected, rel=0.01)
+    assert prof.v[0] == 0 and prof.v[-1] == 0
+    assert prof.v.max() <= v + 1e-12
+    assert np.abs(prof.a).max() <= a + 1e-9
+
+
+def test_curves_slow_down_and_limits_hold_everywhere() -> None:
+    th = np.linspace(0, 2 * np.pi, 300)
+    tight = 0.01 * np.column_stack([np.cos(th), np.sin(th)])  # 1 cm radius
+    m = _motion(tight, 0.1, 0.5)
+    _, vel, acc = _dense_kinematics(m)
+    speed = np.linalg.norm(vel, axis=1)
+    assert speed.max() == pytest.approx(np.sqrt(0.7 * 0.5 * 0.01), rel=0.02)  # v^2/R = 0.7 a
+    assert np.linalg.norm(acc, axis=1).max() <= 0.5 * (1 + 1e-9)
+
+
+def test_position_velocity_acceleration_consistent() -> None:
+    m = _motion(figure8(), 0.1, 0.5)
+    dt = 1e-4
+    tau = np.arange(0, m.duration, dt)
+    pos, vel, acc = m.evaluate(tau)
+    fd_v = np.diff(pos, axis=0) / dt
+    assert np.abs(fd_v - 0.5 * (vel[1:] + vel[:-1])).max() < 1e-4
+    fd_a = np.diff(vel, axis=0) / dt
+    err = np.linalg.norm(fd_a - 0.5 * (acc[1:] + acc[:-1]), axis=1)
+    assert np.percentile(err, 99) < 0.01  # only at the switching instants of a bang-bang profile
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    pts=st.lists(st.tuples(st.floats(-0.1, 0.1), st.floats(-0.1, 0.1)), min_size=2, max_size=12),
+    v=st.floats(0.02, 0.3),
+    a=st.floats(0.1, 2.0),
+)
+def test_random_polylines_respect_limits(pts: list, v: float, a: float) -> None:
+    p = clean_polyline(np.column_stack([np.array(pts), np.zeros(len(pts))]), 1e-4)
+    if len(p) < 2:
+        return
+    for piece in split_at_cusps(p, 150.0):
+        path = rounded_path(piece, 0.001)
+        m = Motion("stroke", path, plan_speed(path, v, a, 0.7, 0.001), pen=1)
+        pos, vel, acc = _dense_kinematics(m, 4001)
+        assert np.allclose(pos[0], piece[0]) and np.allclose(pos[-1], piece[-1], atol=1e-9)
+        assert np.linalg.norm(vel, axis=1).max() <= v * (1 + 1e-9)
+        assert np.linalg.norm(acc, axis=1).max() <= a * (1 + 1e-9)
+        assert np.linalg.norm(vel[0]) == 0 and np.linalg.norm(vel[-1]) < 1e-9
