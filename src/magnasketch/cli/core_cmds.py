@@ -15,27 +15,29 @@ def config_show(
     preset: str | None = PresetOpt,
     config: Path | None = ConfigOpt,
 ) -> None:
-    """Print every parameter with its value, unit and meaning."""
-    from rich.console import Console
-    from rich.table import Table
-
+    """Print every parameter with its value, unit and meaning, as TOML you can copy into a --config
+    file and edit."""
     from magnasketch.config import iter_fields
 
     cfg = get_config(preset, config)
-    table = Table(title=f"magnasketch configuration (preset {cfg.preset})")
-    for col in ("setting", "value", "unit", "meaning"):
-        table.add_column(col)
+    typer.echo(f'# magnasketch configuration\npreset = "{cfg.preset}"')
+    section = None
     for sec, name, value, unit, doc in iter_fields(cfg):
-        table.add_row(f"{sec}.{name}", _fmt(value), unit, doc)
-    Console().print(table)
+        if sec != section:
+            typer.echo(f"\n[{sec}]")
+            section = sec
+        unit_txt = f"[{unit}] " if unit else ""
+        typer.echo(f"{name} = {_toml(value)}  # {unit_txt}{doc}")
 
 
-def _fmt(v: object) -> str:
-    if isinstance(v, float):
-        return f"{v:.6g}"
+def _toml(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
     if isinstance(v, tuple):
-        return "(" + ", ".join(_fmt(x) for x in v) + ")"
-    return str(v)
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    return repr(v)  # floats round-trip exactly
 
 
 @model_app.command("check")

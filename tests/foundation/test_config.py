@@ -1,0 +1,75 @@
+"""Presets, TOML overrides and their errors."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from magnasketch.config import iter_fields, load_config, preset
+from magnasketch.errors import UserError
+
+
+def test_paper_preset_is_the_papers_table() -> None:
+    m = load_config("paper").model
+    assert m.mass_kg == pytest.approx(0.033885)
+    assert m.kt_N == pytest.approx(0.1471, rel=1e-3)
+    assert m.km_Nm == pytest.approx(1.18e-4, rel=1e-2)
+    assert m.airframe_inertia_kgm2 == (1.66e-5, 1.66e-5, 2.93e-5)
+    assert m.arm_length_m == pytest.approx(0.046 / math.sqrt(2))
+    assert m.gravity_mps2 == 9.8
+    assert m.contact == "paper" and m.paper_magnet_force_N == 2.0 and m.friction_mu == 0.08
+    assert (m.u_min, m.u_max) == (-1.686, 5.6)
+    assert any("beyond what a Crazyflie can produce" in w for w in load_config("paper").warnings)
+
+
+def test_cf21_default_uses_firmware_torque_ratio_and_unit_bounds() -> None:
+    cfg = load_config()
+    assert cfg.preset == "cf21"
+    m = cfg.model
+    assert m.km_Nm / m.kt_N == pytest.approx(0.006)
+    assert (m.u_min, m.u_max) == (0.0, 1.0)
+    assert m.contact == "compliant"
+    assert cfg.warnings == []
+    assert preset("cf21-free").model.contact == "none"
+    assert preset("paper-free").model.contact == "none"
+
+
+def test_every_field_has_unit_or_doc() -> None:
+    for sec, name, _value, _unit, doc in iter_fields(load_config()):
+        assert doc, f"{sec}.{name} has no description"
+
+
+def test_toml_overrides_and_preset_from_file(tmp_path) -> None:
+    f = tmp_path / "c.toml"
+    f.write_text('preset = "paper"\n[model]\nmagnet_pull_N = 0.05\n[mpc]\nhorizon = 30\n')
+    cfg = load_config(toml_path=f)
+    assert cfg.preset == "paper" and cfg.model.magnet_pull_N == 0.05 and cfg.mpc.horizon == 30
+    assert load_config("cf21", f).preset == "cf21"  # the command line wins over the file
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[model]\nmagnet_pull_N = 'lots'\n", "must be a number"),
+        ("[model]\nnot_a_field = 1\n", "unknown setting model.not_a_field"),
+        ("[nope]\nx = 1\n", "unknown section [nope]"),
+        ("[mpc]\nhorizon = 1.5\n", "whole number"),
+        ("[mpc]\nhorizon = 1\n", "between 2 and 500"),
+        ("[model]\nairframe_mass_kg = -1.0\n", "must be positive"),
+        ("[model]\npayload_com_m = [0.0, 1.0]\n", "list of 3"),
+        ("[model]\nmagnet_pull_N = nan\n", "finite"),
+        ("this is = not toml [", "not valid TOML"),
+        ('preset = "nope"\n', "unknown preset"),
+    ],
+)
+def test_bad_toml_is_a_user_error(tmp_path, text: str, message: str) -> None:
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(UserError, match=message.replace("[", r"\[")):
+        load_config(toml_path=f)
+
+
+def test_missing_config_file(tmp_path) -> None:
+    with pytest.raises(UserError, match="not found"):
+        load_config(toml_path=tmp_path / "absent.toml")
