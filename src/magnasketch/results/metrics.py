@@ -1,0 +1,148 @@
+"""``metrics.json``: how well a flight followed its setpoints and how the ink matches the strokes.
+
+Keys (SI units): ``temporal_error_mean_m`` {x, y, z} (the paper's metric: mean |estimate -
+commanded position| over the rows logged while drawing, i.e. one per setpoint sent),
+``spatial_error_mean_m`` / ``spatial_error_p95_m`` (distances from the ink to the intended strokes
+together with those from the strokes to the ink), ``ink_to_stroke_mean_m``,
+``stroke_to_ink_mean_m``, ``coverage`` (fraction of stroke length with ink within 2 mm),
+``stray_ink_m`` (ink length farther than 2 mm from every stroke), ``max_tilt_deg``, ``min_motor``,
+``max_motor`` (PWM ratios while the motors run), ``flight_s`` (motors-on time), ``status``.
+
+The drawn path is the logged stylus tip where the ``ink`` flag is 1; for a log without ink data
+(a real flight) it is the estimated position while drawing with the setpoint on the board.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from magnasketch.flightlog import MODES, FlightLog
+
+NEAR_M = 0.002
+SAMPLE_M = 0.0005
+
+
+def _densify(path: np.ndarray, step: float = SAMPLE_M) -> tuple[np.ndarray, np.ndarray]:
+    """Points every <= ``step`` along a polyline, and the length each point stands for."""
+    if len(path) == 1:
+        return path.copy(), np.zeros(1)
+    seg = np.diff(path, axis=0)
+    ln = np.linalg.norm(seg, axis=1)
+    pts = [path[:1]]
+    wts = [np.zeros(1)]
+    for a, d, L in zip(path[:-1], seg, ln, strict=True):
+        k = max(1, int(math.ceil(L / step)))
+        f = (np.arange(1, k + 1) / k)[:, None]
+        pts.append(a + f * d)
+        wts.append(np.full(k, L / k))
+    return np.vstack(pts), np.concatenate(wts)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) index ranges where ``mask`` is true."""
+    out = []
+    i, n = 0, len(mask)
+    while i < n:
+        if mask[i]:
+            j = i
+            while j < n and mask[j]:
+                j += 1
+            out.append((i, j))
+            i = j
+        else:
+            i += 1
+    return out
+
+
+def drawn_paths(log: FlightLog) -> list[np.ndarray]:
+    """The ink as polylines (board frame xy, m)."""
+    ink = log.col("ink")
+    if np.all(np.isnan(ink)):
+        draw = log.col("mode") == MODES.index("draw")
+        mask = draw & (log.col("sp_z") <= NEAR_M)
+        xy = log.cols("est_x", "est_y")
+    else:
+        mask = ink > 0.5
+        xy = log.cols("tip_x", "tip_y")
+    mask = mask & np.all(np.isfinite(xy), axis=1)
+    return [xy[a:b] for a, b in _runs(mask)]
+
+
+def compute_metrics(
+    log: FlightLog,
+    strokes: list[np.ndarray] | None,
+    *,
+    status: str = "ok",
+    near_m: float = NEAR_M,
+) -> dict[str, object]:
+    """The metrics dict (see the module doc). ``strokes``: intended (N, 2) polylines, or None."""
+    mode = log.col("mode")
+    draw = mode == MODES.index("draw")
+    err = log.cols("est_x", "est_y", "est_z") - log.cols("sp_x", "sp_y", "sp_z")
+    ok = draw & np.all(np.isfinite(err), axis=1)
+    te = np.abs(err[ok]).mean(axis=0) if ok.any() else np.full(3, math.nan)
+    motors = log.cols("m1", "m2", "m3", "m4")
+    on = np.nan_to_num(motors).sum(axis=1) > 0
+    roll, pitch = np.radians(log.col("roll_deg")), np.radians(log.col("pitch_deg"))
+    tilt = np.degrees(np.arccos(np.clip(np.cos(roll) * np.cos(pitch), -1, 1)))
+    t = log.col("t")
+    out: dict[str, object] = {
+        "status": status,
+        "temporal_error_mean_m": {"x": _f(te[0]), "y": _f(te[1]), "z": _f(te[2])},
+        "temporal_error_rows": int(ok.sum()),
+        "max_tilt_deg": _f(np.nanmax(tilt)) if np.isfinite(tilt).any() else None,
+        "min_motor": _f(np.nanmin(motors[on])) if on.any() else None,
+        "max_motor": _f(np.nanmax(motors[on])) if on.any() else None,
+        "flight_s": _f(t[on][-1] - t[on][0] + (t[1] - t[0] if len(t) > 1 else 0))
+        if on.any()
+        else 0.0,
+    }
+    out.update(spatial_metrics(drawn_paths(log), strokes, near_m))
+    return out
+
+
+def spatial_metrics(
+    drawn: list[np.ndarray], strokes: list[np.ndarray] | None, near_m: float = NEAR_M
+) -> dict[str, object]:
+    """Spatial keys from drawn and intended polylines (None values without strokes or ink)."""
+    keys = ("spatial_error_mean_m", "spatial_error_p95_m", "ink_to_stroke_mean_m",
+            "stroke_to_ink_mean_m", "coverage", "stray_ink_m")  # fmt: skip
+    res: dict[str, object] = dict.fromkeys(keys)
+    ink_len = sum(float(np.linalg.norm(np.diff(d, axis=0), axis=1).sum()) for d in drawn)
+    res["ink_length_m"] = ink_len
+    if not strokes:
+        return res
+    sp, sw = zip(*(_densify(np.asarray(s, float)[:, :2]) for s in strokes), strict=True)
+    spts, swts = np.vstack(sp), np.concatenate(sw)
+    if not drawn:
+        res.update(coverage=0.0, stray_ink_m=0.0)
+        return res
+    dp, dw = zip(*(_densify(d) for d in drawn), strict=True)
+    dpts, dwts = np.vstack(dp), np.concatenate(dw)
+    d_ink = cKDTree(spts).query(dpts)[0]
+    d_str = cKDTree(dpts).query(spts)[0]
+    both = np.concatenate([d_ink, d_str])
+    total = swts.sum()
+    res.update(
+        spatial_error_mean_m=_f(both.mean()),
+        spatial_error_p95_m=_f(np.percentile(both, 95)),
+        ink_to_stroke_mean_m=_f(d_ink.mean()),
+        stroke_to_ink_mean_m=_f(d_str.mean()),
+        coverage=_f(swts[d_str <= near_m].sum() / total) if total > 0 else None,
+        stray_ink_m=_f(dwts[d_ink > near_m].sum()),
+    )
+    return res
+
+
+def strokes_from_trajectory(pos: np.ndarray, pen_z_m: float = 0.005) -> list[np.ndarray]:
+    """Pen-down parts of a path (z <= ``pen_z_m``) as (N, 2) strokes."""
+    mask = pos[:, 2] <= pen_z_m
+    return [pos[a:b, :2].copy() for a, b in _runs(mask) if b - a >= 2]
+
+
+def _f(v: float) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None
