@@ -1,4 +1,9 @@
-"""Real-flight settings (owned by the flight stage)."""
+"""Real-flight settings (owned by the flight stage).
+
+Positions given here are in the positioning system's frame (Lighthouse / motion capture) unless the
+doc says "board frame". The board pose (``board_origin_m``, ``board_yaw_rad``) maps one to the other;
+it is applied in one place, :mod:`magnasketch.flight.board`.
+"""
 
 from __future__ import annotations
 
@@ -23,3 +28,26 @@ class FlightConfig:
     max_tilt_deg: float = fld(20.0, "deg", "refuse trajectories tilting more than this")
     min_battery_V: float = fld(3.4, "V", "refuse to fly / land below this battery voltage")
     link_timeout_s: float = fld(1.0, "s", "no telemetry for this long counts as a lost link")
+    controller: str = fld("pid", "", "onboard controller for the flight: 'pid' or 'mellinger'")
+    goto_speed_mps: float = fld(0.2, "m/s", "speed of high-level moves between points")
+    approach_height_m: float = fld(0.05, "m", "hover this high above the first point first")
+    descend_speed_mps: float = fld(0.05, "m/s", "speed of the descent to the first point")
+    hold_s: float = fld(1.0, "s", "stream the first point this long before drawing")
+    lift_height_m: float = fld(0.05, "m", "lift this far up after the last point (or on abort)")
+    land_speed_mps: float = fld(0.2, "m/s", "high-level landing speed")
+    settle_s: float = fld(0.3, "s", "wait this long after each high-level move")
+    land_at_takeoff: bool = fld(True, "", "land where the drone took off (else at landing_xy_m)")
+    landing_xy_m: tuple[float, float] = fld((0.0, 0.0), "m", "landing point, board frame")
+    handover_valid_ms: int = fld(
+        200, "ms", "low-level setpoint stays valid this long after notify-stop (handover)"
+    )
+    estimator_var_max_m2: float = fld(1e-3, "m^2", "position variance below which Kalman is ready")
+    estimator_window: int = fld(10, "", "variance samples that must all be settled")
+    estimator_timeout_s: float = fld(10.0, "s", "give up waiting for the estimator after this")
+    connect_timeout_s: float = fld(15.0, "s", "give up connecting after this")
+    volume_margin_m: float = fld(0.05, "m", "in flight, abort when the estimate leaves the volume")
+    battery_sustain_s: float = fld(0.5, "s", "battery must stay low this long to trigger landing")
+    landed_height_m: float = fld(0.03, "m", "landed when this close above the take-off height")
+    min_dt_s: float = fld(0.005, "s", "refuse trajectories sampled faster than this")
+    max_dt_s: float = fld(0.05, "s", "refuse trajectories sampled slower than this")
+    max_late_s: float = fld(0.05, "s", "skip setpoints that are this late rather than burst them")

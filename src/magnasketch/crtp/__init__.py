@@ -1,0 +1,1 @@
+"""A virtual Crazyflie over the real protocol: CRTP over UDP, one datagram per packet."""

@@ -1,0 +1,102 @@
+"""The virtual Crazyflie's log and parameter tables of contents (TOC) and their values.
+
+Log variables are read from the vehicle's telemetry, converted from the board frame to the world
+(positioning) frame the way a real drone reports them. Type ids follow cflib's tables
+(log: 0x01 uint8, 0x02 uint16, 0x07 float; param: 0x08 uint8, 0x06 float, 0x40 read-only flag).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import zlib
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from magnasketch.flight.board import BoardPose
+
+LOG_FLOAT, LOG_UINT16, LOG_UINT8 = 0x07, 0x02, 0x01
+LOG_PACK = {0x01: "<B", 0x02: "<H", 0x03: "<L", 0x04: "<b", 0x05: "<h", 0x06: "<i",
+            0x07: "<f", 0x08: "<e"}  # fmt: skip
+
+LOG_VARS: list[tuple[str, int]] = [
+    *((f"stateEstimate.{a}", LOG_FLOAT) for a in ("x", "y", "z", "vx", "vy", "vz")),
+    *((f"stateEstimate.{a}", LOG_FLOAT) for a in ("qx", "qy", "qz", "qw")),
+    *((f"stabilizer.{a}", LOG_FLOAT) for a in ("roll", "pitch", "yaw")),
+    *((f"kalman.varP{a}", LOG_FLOAT) for a in ("X", "Y", "Z")),
+    ("pm.vbat", LOG_FLOAT),
+    *((f"motor.m{i}", LOG_UINT16) for i in (1, 2, 3, 4)),
+    ("sim.airborne", LOG_UINT8),
+]
+
+PARAM_UINT8, PARAM_FLOAT, PARAM_RO = 0x08, 0x06, 0x40
+PARAM_PACK = {0x08: "<B", 0x09: "<H", 0x0A: "<L", 0x00: "<b", 0x01: "<h", 0x02: "<i",
+              0x06: "<f", 0x07: "<d", 0x05: "<e"}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ParamVar:
+    """A parameter: name ``group.name``, cflib type id, read-only, and whether the vehicle owns it."""
+
+    name: str
+    ctype: int
+    readonly: bool = False
+    vehicle: bool = True
+
+
+PARAM_VARS: list[ParamVar] = [
+    ParamVar("stabilizer.controller", PARAM_UINT8),
+    ParamVar("commander.enHighLevel", PARAM_UINT8),
+    ParamVar("kalman.resetEstimation", PARAM_UINT8),
+    ParamVar("sim.virtual", PARAM_UINT8, readonly=True, vehicle=False),
+]
+
+
+def toc_crc(names: list[str]) -> int:
+    """A CRC identifying a TOC (cflib caches TOCs by it)."""
+    return zlib.crc32("\n".join(names).encode()) & 0xFFFFFFFF
+
+
+def toc_entry(name: str, type_byte: int) -> bytes:
+    """The ``type, group\\0name\\0`` part of a TOC item reply."""
+    group, var = name.split(".", 1)
+    return bytes([type_byte]) + group.encode() + b"\0" + var.encode() + b"\0"
+
+
+def pack_value(pack: str, value: float) -> bytes:
+    """``value`` packed with a struct format (integers rounded and clamped to the type)."""
+    if pack in ("<f", "<d", "<e"):
+        return struct.pack(pack, float(value))
+    bits = struct.calcsize(pack) * 8
+    signed = pack[1].islower()
+    lo, hi = (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1) if signed else (0, 2**bits - 1)
+    v = 0 if not math.isfinite(value) else int(round(value))
+    return struct.pack(pack, min(max(v, lo), hi))
+
+
+def log_values(vehicle: Any, board: BoardPose, airborne: bool) -> dict[str, float]:
+    """Every log variable's current value, world frame (as a real drone would report it)."""
+    e = vehicle.estimate()
+    pos_b = np.array([e["stateEstimate.x"], e["stateEstimate.y"], e["stateEstimate.z"]])
+    vel_b = np.array([e.get(f"stateEstimate.v{a}", 0.0) for a in "xyz"])
+    q_b = np.array([e.get(f"stateEstimate.q{a}", 1.0 if a == "w" else 0.0) for a in "xyzw"])
+    pos, vel, q = board.pos_to_world(pos_b), board.vec_to_world(vel_b), board.quat_to_world(q_b)
+    x, y, z, w = q
+    roll = math.degrees(math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
+    pitch = math.degrees(math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))))
+    yaw = math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+    motors = np.asarray(vehicle.motors(), float) * 65535.0
+    out = {
+        "stateEstimate.x": pos[0], "stateEstimate.y": pos[1], "stateEstimate.z": pos[2],
+        "stateEstimate.vx": vel[0], "stateEstimate.vy": vel[1], "stateEstimate.vz": vel[2],
+        "stateEstimate.qx": x, "stateEstimate.qy": y, "stateEstimate.qz": z, "stateEstimate.qw": w,
+        "stabilizer.roll": roll, "stabilizer.pitch": -pitch, "stabilizer.yaw": yaw,
+        "pm.vbat": e.get("pm.vbat", math.nan), "sim.airborne": float(airborne),
+    }  # fmt: skip
+    for a in "XYZ":
+        out[f"kalman.varP{a}"] = e.get(f"kalman.varP{a}", 0.0)
+    for i in range(4):
+        out[f"motor.m{i + 1}"] = motors[i]
+    return {k: float(v) for k, v in out.items()}

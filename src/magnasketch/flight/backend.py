@@ -1,0 +1,118 @@
+"""What the flight sequence needs from a drone: the :class:`Backend` protocol, and its telemetry.
+
+Every backend takes and returns board-frame values (m, m/s, rad); a backend that talks to a
+positioning system converts at its edge with :class:`magnasketch.flight.board.BoardPose`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from magnasketch.flight.board import BoardPose
+
+
+@dataclass
+class Telemetry:
+    """The latest onboard estimate, board frame. ``t_s``: backend clock (s) when it arrived."""
+
+    t_s: float
+    pos: np.ndarray
+    vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    quat_xyzw: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
+    var: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
+    vbat: float = math.nan
+    motors: np.ndarray = field(default_factory=lambda: np.full(4, math.nan))
+
+
+class LinkLost(Exception):
+    """The radio/UDP link went silent or broke; the message says what was seen."""
+
+
+class Backend(Protocol):
+    """One drone, board frame. All methods return quickly except :meth:`sleep_until`."""
+
+    name: str
+    board: BoardPose
+
+    def connect(self) -> None:
+        """Open the link and start telemetry (raise UserError if no drone answers)."""
+
+    def close(self) -> None:
+        """Close the link. Only called once the drone is on the ground or unreachable."""
+
+    def clock(self) -> float:
+        """Current time (s) on this backend's clock (wall clock, or simulated time)."""
+
+    def sleep_until(self, t_s: float) -> None:
+        """Wait until ``clock() >= t_s`` (a simulator advances its time instead)."""
+
+    def telemetry(self) -> Telemetry | None:
+        """The latest telemetry, or None before the first sample."""
+
+    def link_error(self) -> str | None:
+        """A message if the link reported an error, else None."""
+
+    def set_param(self, name: str, value: float) -> None:
+        """Set a firmware parameter."""
+
+    def send_full_state(
+        self,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        acc: np.ndarray,
+        quat_xyzw: np.ndarray,
+        rates_radps: np.ndarray,
+    ) -> None:
+        """Low-level full-state setpoint (quaternion scalar last, body rates rad/s)."""
+
+    def notify_setpoint_stop(self, remain_valid_ms: int) -> None:
+        """Hand priority from low-level setpoints back to the high-level commander."""
+
+    def hl_takeoff(self, z_m: float, duration_s: float) -> None:
+        """High-level take-off to the board-frame height ``z_m``."""
+
+    def hl_land(self, z_m: float, duration_s: float) -> None:
+        """High-level landing to the board-frame height ``z_m`` (motors stop at the end)."""
+
+    def hl_go_to(self, pos: np.ndarray, yaw_rad: float, duration_s: float) -> None:
+        """High-level move to a board-frame point."""
+
+    def hl_stop(self) -> None:
+        """Stop the high-level commander (motors off): only ever sent on the ground."""
+
+    def log_row(
+        self, mode: int, t_s: float, sp_pos: np.ndarray, sp_vel: np.ndarray, tel: Telemetry | None
+    ) -> list[float]:
+        """One :data:`magnasketch.flightlog.FLIGHTLOG_HEADER` row."""
+
+
+def euler_deg(q_xyzw: np.ndarray) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (deg, ZYX) of a scalar-last quaternion."""
+    x, y, z, w = (float(v) for v in q_xyzw)
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return math.degrees(roll), math.degrees(pitch), math.degrees(yaw)
+
+
+def telemetry_row(
+    mode: int, t_s: float, sp_pos: np.ndarray, sp_vel: np.ndarray, tel: Telemetry | None
+) -> list[float]:
+    """A log row from telemetry alone (true state, contact and ink unknown: NaN)."""
+    nan = math.nan
+    if tel is None:
+        est = [nan] * 6
+        rpy = (nan, nan, nan)
+        motors = [nan] * 4
+        vbat = nan
+    else:
+        est = [*tel.pos, *tel.vel]
+        rpy = euler_deg(tel.quat_xyzw)
+        motors = list(tel.motors)
+        vbat = tel.vbat
+    return [t_s, float(mode), *sp_pos, *sp_vel, *est, *([nan] * 7), *rpy, *motors, vbat,
+            nan, nan, nan, nan, nan]  # fmt: skip

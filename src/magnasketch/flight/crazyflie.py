@@ -1,0 +1,222 @@
+"""The real backend: a Crazyflie through stock cflib (``radio://``, ``usb://``, ``udp://`` URIs).
+
+Setpoints and high-level commands are converted from the board frame to the positioning frame here
+(with :class:`BoardPose`), estimates back. Full-state setpoints go out as cflib sends them: int16 of
+mm, mm/s, mm/s^2, the quaternion [qx, qy, qz, qw] (scalar last), body rates in rad/s (the firmware
+decodes the int16 as mrad/s). Telemetry arrives in four 10 ms log blocks. The link is never closed
+with cflib's ``close_link()`` alone, because that sends a zero-thrust setpoint.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from magnasketch.config import Config
+from magnasketch.errors import UserError
+from magnasketch.flight.backend import Telemetry, telemetry_row
+from magnasketch.flight.board import BoardPose
+from magnasketch.flight.pacing import sleep_until
+
+LOG_BLOCKS: list[list[str]] = [
+    [f"stateEstimate.{a}" for a in ("x", "y", "z", "vx", "vy", "vz")],
+    [*(f"stateEstimate.{a}" for a in ("qx", "qy", "qz", "qw")), "pm.vbat"],
+    [f"kalman.varP{a}" for a in "XYZ"],
+    [f"motor.m{i}" for i in (1, 2, 3, 4)],
+]
+"""Variables logged, one cflib LogConfig each (<= 26 bytes per block)."""
+
+
+class CflibBackend:
+    """The :class:`magnasketch.flight.backend.Backend` over a cflib link."""
+
+    name = "cflib"
+
+    def __init__(self, uri: str, cfg: Config, board: BoardPose | None = None) -> None:
+        if not uri.startswith(("radio://", "usb://", "udp://")):
+            raise UserError(
+                f"unsupported URI {uri!r}: use radio://..., usb://... or udp://HOST:PORT"
+            )
+        self.uri = uri
+        self.cfg = cfg
+        self.board = board or BoardPose.from_config(cfg.flight)
+        self.cf: Any = None
+        self.virtual = False
+        self._lock = threading.Lock()
+        self._vals: dict[str, float] = {}
+        self._t_pos: float | None = None
+        self._link_err: str | None = None
+        self._logs: list[Any] = []
+
+    # ----- link -----
+    def connect(self) -> None:
+        """Open the link, wait for the parameters, start the log blocks."""
+        import cflib.crtp
+        from cflib.crazyflie import Crazyflie
+
+        logging.getLogger("cflib.crazyflie.toccache").setLevel(logging.ERROR)
+        cflib.crtp.init_drivers()
+        cf = Crazyflie(rw_cache=None)
+        ready, failed = threading.Event(), threading.Event()
+        msg: list[str] = []
+
+        def on_failed(uri: str, m: str) -> None:
+            msg.append(str(m).splitlines()[0] if m else "connection failed")
+            failed.set()
+            ready.set()
+
+        cf.fully_connected.add_callback(lambda uri: ready.set())
+        cf.connection_failed.add_callback(on_failed)
+        cf.connection_lost.add_callback(self._on_lost)
+        self.cf = cf
+        cf.open_link(self.uri)
+        timeout = self.cfg.flight.connect_timeout_s
+        if not ready.wait(timeout) or failed.is_set():
+            self.close()
+            why = msg[0] if msg else f"no answer within {timeout:g} s"
+            raise UserError(
+                f"cannot connect to {self.uri}: {why}. Check that the drone is on, the URI "
+                "(radio channel/address) is right, and the Crazyradio or server is there"
+            )
+        names = {f"{g}.{n}" for g, d in cf.param.toc.toc.items() for n in d}
+        self.virtual = "sim.virtual" in names
+        self._start_logs()
+
+    def _start_logs(self) -> None:
+        from cflib.crazyflie.log import LogConfig
+
+        for i, names in enumerate(LOG_BLOCKS):
+            lc = LogConfig(name=f"magnasketch{i}", period_in_ms=10)
+            for n in names:
+                lc.add_variable(n)
+            try:
+                self.cf.log.add_config(lc)
+            except (KeyError, AttributeError) as e:
+                raise UserError(f"the drone cannot log {names}: {e}") from None
+            lc.data_received_cb.add_callback(self._on_log)
+            lc.start()
+            self._logs.append(lc)
+
+    def _on_log(self, ts: int, data: dict[str, float], lc: Any) -> None:
+        now = time.monotonic()
+        with self._lock:
+            self._vals.update(data)
+            if "stateEstimate.x" in data:
+                self._t_pos = now
+
+    def _on_lost(self, uri: str, m: str) -> None:
+        self._link_err = f"connection to {uri} lost: {str(m).splitlines()[0] if m else ''}"
+
+    def close(self) -> None:
+        """Close without cflib's zero-thrust packet (the drone is landed or unreachable)."""
+        cf = self.cf
+        if cf is None:
+            return
+        self.cf = None
+        link = cf.link
+        cf.link = None
+        if link is not None:
+            try:
+                link.close()
+            except Exception:  # noqa: BLE001 - the link may already be broken
+                pass
+        try:
+            cf.close_link()  # with no link left this only stops cflib's threads
+        except Exception:  # noqa: BLE001
+            pass
+
+    def link_error(self) -> str | None:
+        """The connection-lost message from cflib, if any."""
+        return self._link_err
+
+    # ----- clock -----
+    def clock(self) -> float:
+        """Monotonic wall clock (s)."""
+        return time.monotonic()
+
+    def sleep_until(self, t_s: float) -> None:
+        """Sleep until the deadline (no busy wait)."""
+        sleep_until(t_s)
+
+    # ----- telemetry -----
+    def telemetry(self) -> Telemetry | None:
+        """The latest estimate, board frame; None before the first position sample."""
+        with self._lock:
+            if self._t_pos is None:
+                return None
+            v = dict(self._vals)
+            t = self._t_pos
+        g = v.get
+        pos = np.array([g("stateEstimate.x"), g("stateEstimate.y"), g("stateEstimate.z")], float)
+        vel = np.array([g("stateEstimate.vx", 0.0), g("stateEstimate.vy", 0.0),
+                        g("stateEstimate.vz", 0.0)], float)  # fmt: skip
+        q = np.array([g("stateEstimate.qx", 0.0), g("stateEstimate.qy", 0.0),
+                      g("stateEstimate.qz", 0.0), g("stateEstimate.qw", 1.0)], float)  # fmt: skip
+        return Telemetry(
+            t_s=t,
+            pos=self.board.pos_to_board(pos),
+            vel=self.board.vec_to_board(vel),
+            quat_xyzw=self.board.quat_to_board(q),
+            var=np.array([g(f"kalman.varP{a}", math.nan) for a in "XYZ"], float),
+            vbat=float(g("pm.vbat", math.nan)),
+            motors=np.array([g(f"motor.m{i}", math.nan) for i in (1, 2, 3, 4)], float) / 65535.0,
+        )
+
+    # ----- commands -----
+    def set_param(self, name: str, value: float) -> None:
+        """Set a parameter and wait (2 s at most) for the drone to echo it."""
+        group, _, short = name.partition(".")
+        done = threading.Event()
+
+        def cb(n: str, v: str) -> None:
+            done.set()
+
+        self.cf.param.add_update_callback(group=group, name=short, cb=cb)
+        try:
+            self.cf.param.set_value(name, str(int(value) if float(value).is_integer() else value))
+            if not done.wait(2.0):
+                raise UserError(f"the drone did not acknowledge {name} = {value}: check the link")
+        except KeyError:
+            raise UserError(f"the drone has no parameter {name}: update its firmware") from None
+        finally:
+            self.cf.param.remove_update_callback(group=group, name=short, cb=cb)
+
+    def send_full_state(self, pos, vel, acc, quat_xyzw, rates_radps) -> None:  # noqa: ANN001
+        """Full-state setpoint (board frame in; sent in the world frame)."""
+        b = self.board
+        p, v, a = b.pos_to_world(pos), b.vec_to_world(vel), b.vec_to_world(acc)
+        q = b.quat_to_world(quat_xyzw)
+        r = [float(x) for x in rates_radps]  # rad/s: the firmware reads the int16 as mrad/s
+        self.cf.commander.send_full_state_setpoint(list(p), list(v), list(a), list(q), *r)
+
+    def notify_setpoint_stop(self, remain_valid_ms: int) -> None:
+        """Hand priority back to the high-level commander."""
+        self.cf.commander.send_notify_setpoint_stop(int(remain_valid_ms))
+
+    def hl_takeoff(self, z_m: float, duration_s: float) -> None:
+        """High-level take-off to a board-frame height."""
+        self.cf.high_level_commander.takeoff(z_m + self.board.origin_m[2], duration_s)
+
+    def hl_land(self, z_m: float, duration_s: float) -> None:
+        """High-level landing to a board-frame height."""
+        if self.cf is not None:
+            self.cf.high_level_commander.land(z_m + self.board.origin_m[2], duration_s)
+
+    def hl_go_to(self, pos: np.ndarray, yaw_rad: float, duration_s: float) -> None:
+        """High-level go_to a board-frame point."""
+        p = self.board.pos_to_world(pos)
+        yaw = self.board.yaw_to_world(yaw_rad)
+        self.cf.high_level_commander.go_to(float(p[0]), float(p[1]), float(p[2]), yaw, duration_s)
+
+    def hl_stop(self) -> None:
+        """High-level stop (motors off): the sequence sends it only once landed."""
+        self.cf.high_level_commander.stop()
+
+    def log_row(self, mode: int, t_s: float, sp_pos, sp_vel, tel) -> list[float]:  # noqa: ANN001
+        """A row from telemetry (no true state on a real drone)."""
+        return telemetry_row(mode, t_s, sp_pos, sp_vel, tel)

@@ -1,0 +1,358 @@
+"""The one flight sequence, used unchanged by the in-process simulator and a real Crazyflie.
+
+Phases (``magnasketch.flightlog.MODES``): idle (connect, parameters, estimator reset and settle,
+live checks) -> takeoff (high-level) -> goto (above the first point) -> descend (to the first point)
+-> hold (first full-state setpoint streamed ``hold_s``) -> draw (the trajectory's full-state setpoints,
+one per sample on a deadline-paced timer) -> lift (high-level go_to issued, then notify-stop) -> goto
+(above the landing point) -> land -> landed (high-level stop, only once on the ground).
+
+Faults: Ctrl-C (:meth:`FlightSequence.request_abort`), an exception, low battery or leaving the
+volume lead to ``abort`` (high-level lift from where the drone is) and the normal landing. A lost
+link is reported (:class:`LinkLost`), a best-effort high-level landing is sent, the log is kept.
+No motors-off command is ever sent while airborne; every tick writes one log row, flushed.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from magnasketch.config import Config
+from magnasketch.errors import UserError
+from magnasketch.flight.backend import Backend, LinkLost, Telemetry
+from magnasketch.flight.pacing import PacingStats, pacing_stats
+from magnasketch.flight.safety import (
+    FlightMonitor,
+    FlightPlan,
+    check_start,
+    check_trajectory,
+    estimator_settled,
+)
+from magnasketch.flightlog import MODES, FlightLogWriter
+from magnasketch.trajectory import Trajectory
+
+CONTROLLERS = {"pid": 1, "mellinger": 2}
+
+
+class _Abort(Exception):
+    """Internal: leave the drawing and land."""
+
+
+@dataclass
+class FlightResult:
+    """How a flight ended. status: 'landed' (completed), 'aborted' (landed early), 'link_lost'."""
+
+    status: str
+    reason: str = ""
+    plan: FlightPlan | None = None
+    pacing: PacingStats | None = None
+    rows: int = 0
+    skipped_setpoints: int = 0
+    events: list[tuple[float, str]] = field(default_factory=list)
+
+
+def yaw_of(q_wxyz: np.ndarray) -> float:
+    """Heading (rad) of a scalar-first quaternion."""
+    w, x, y, z = (float(v) for v in q_wxyz)
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+class FlightSequence:
+    """Fly ``traj`` (board frame) with ``backend``, logging every tick to ``log_path``."""
+
+    def __init__(
+        self,
+        backend: Backend,
+        traj: Trajectory,
+        cfg: Config,
+        log_path: str | Path,
+        *,
+        controller: str | None = None,
+        on_event: Callable[[str], None] | None = None,
+    ) -> None:
+        self.b = backend
+        self.traj = traj
+        self.cfg = cfg
+        self.fc = cfg.flight
+        self.controller = controller or self.fc.controller
+        if self.controller not in CONTROLLERS:
+            raise UserError(f"unknown controller {self.controller!r}: use 'pid' or 'mellinger'")
+        self.log_path = Path(log_path)
+        self.dt = traj.dt
+        self._abort_reason: str | None = None
+        self._abort_lock = threading.Lock()
+        self._on_event = on_event
+        self._mode = "idle"
+        self._sp_pos = np.full(3, math.nan)
+        self._sp_vel = np.full(3, math.nan)
+        self._monitor = FlightMonitor(cfg)
+        self._airborne = False
+        self._t0 = 0.0
+        self._next = 0.0
+        self._log: FlightLogWriter | None = None
+        self.result = FlightResult(status="idle")
+        self._send_times: list[float] = []
+        self._start = np.zeros(3)
+
+    # ----- public -----
+    def request_abort(self, reason: str) -> None:
+        """Ask the flight to stop drawing and land (thread- and signal-safe)."""
+        with self._abort_lock:
+            if self._abort_reason is None:
+                self._abort_reason = reason
+
+    def run(self) -> FlightResult:
+        """Fly. Returns how it ended; raises UserError for a refused flight (nothing sent)."""
+        plan = check_trajectory(self.traj, self.cfg, self.b.board)
+        self.result.plan = plan
+        self.b.connect()
+        self._log = FlightLogWriter(self.log_path)
+        try:
+            self._fly()
+            self.result.status = "landed" if self._abort_reason is None else "aborted"
+            self.result.reason = self._abort_reason or ""
+        except LinkLost as e:
+            self.result.status, self.result.reason = "link_lost", str(e)
+            self._event(f"link lost: {e}")
+            self._best_effort_land()
+        except UserError:
+            if self._airborne:
+                self._emergency_land("refused")
+            raise
+        except BaseException as e:  # noqa: BLE001 - any failure in the air ends in a landing
+            reason = "interrupted (Ctrl-C)" if isinstance(e, KeyboardInterrupt) else repr(e)
+            if self._airborne:
+                self._emergency_land(reason)
+            raise
+        finally:
+            self._log.close()
+            self.b.close()
+            self.result.pacing = pacing_stats(np.asarray(self._send_times))
+        return self.result
+
+    # ----- phases -----
+    def _fly(self) -> None:
+        b, fc, traj = self.b, self.fc, self.traj
+        self._t0 = b.clock()
+        self._next = self._t0
+        self._mode = "idle"
+        b.set_param("stabilizer.controller", CONTROLLERS[self.controller])
+        b.set_param("commander.enHighLevel", 1)
+        self._wait_estimator()
+        tel = self._tick()
+        self._start = tel.pos.copy()
+        check_start(b.board.pos_to_world(tel.pos), tel.vbat, self.cfg)
+        check_trajectory(traj, self.cfg, b.board, b.board.pos_to_world(tel.pos))
+        if self._abort_reason is not None:
+            self._event(f"not taking off: {self._abort_reason}")
+            return
+        first, last = traj.pos[0], traj.pos[-1]
+        yaw0 = yaw_of(traj.quat[0])
+        z_to = float(self._start[2] + fc.takeoff_height_m)
+        hover_z = max(first[2] + fc.approach_height_m, last[2] + fc.lift_height_m, z_to)
+        try:
+            self._airborne = True
+            self._hl("takeoff", lambda d: b.hl_takeoff(z_to, d), [*self._start[:2], z_to],
+                     fc.takeoff_height_m / fc.takeoff_speed_mps)  # fmt: skip
+            self._hl_go("goto", np.array([first[0], first[1], hover_z]), yaw0, fc.goto_speed_mps)
+            approach = first + [0.0, 0.0, fc.approach_height_m]
+            if hover_z > approach[2] + 1e-3:
+                self._hl_go("descend", approach, yaw0, fc.goto_speed_mps)
+            self._hl_go("descend", first, yaw0, fc.descend_speed_mps)
+            self._stream()
+            self._handover("lift", np.array([last[0], last[1], last[2] + fc.lift_height_m]))
+        except _Abort:
+            self._abort_lift()
+        self._land(hover_z, yaw0)
+
+    def _wait_estimator(self) -> None:
+        b, fc = self.b, self.fc
+        b.set_param("kalman.resetEstimation", 1)
+        self._tick()
+        b.set_param("kalman.resetEstimation", 0)
+        hist: list[tuple[float, float, float]] = []
+        t_end = b.clock() + fc.estimator_timeout_s
+        while True:
+            tel = self._tick()
+            if np.all(np.isfinite(tel.var)):
+                hist.append(tuple(float(v) for v in tel.var))  # type: ignore[arg-type]
+            if estimator_settled(hist, self.cfg):
+                return
+            if b.clock() > t_end:
+                last = hist[-1] if hist else (math.nan,) * 3
+                raise UserError(
+                    f"position estimator not converged after {fc.estimator_timeout_s:g} s "
+                    f"(variance {max(last):.2g} m^2 > {fc.estimator_var_max_m2:g}): check the "
+                    "positioning system (base stations visible, drone still) and retry"
+                )
+
+    def _hl(self, mode: str, send: Callable[[float], None], target: list, dur: float) -> None:
+        self._mode = mode
+        self._sp_pos, self._sp_vel = np.asarray(target, float), np.full(3, math.nan)
+        send(dur)
+        self._event(
+            f"{mode}: {dur:.2f} s to ({target[0]:+.3f}, {target[1]:+.3f}, {target[2]:+.3f})"
+        )
+        self._wait(dur + self.fc.settle_s, abortable=True)
+
+    def _hl_go(self, mode: str, target: np.ndarray, yaw: float, speed: float) -> None:
+        tel = self._latest()
+        dist = float(np.linalg.norm(target - tel.pos))
+        dur = max(dist / speed, 0.5)
+        self._hl(mode, lambda d: self.b.hl_go_to(target, yaw, d), list(target), dur)
+
+    def _wait(self, seconds: float, abortable: bool) -> None:
+        t_end = self.b.clock() + seconds
+        while self.b.clock() < t_end:
+            self._tick()
+            if abortable and self._abort_reason is not None:
+                raise _Abort
+
+    def _stream(self) -> None:
+        """Hold the first sample ``hold_s``, then stream every sample once, deadline-paced."""
+        b, traj, dt = self.b, self.traj, self.dt
+        q_xyzw = np.column_stack([traj.quat[:, 1:4], traj.quat[:, 0]])
+        n_hold = int(round(self.fc.hold_s / dt))
+        n = n_hold + len(traj)
+        t_start = self._next
+        k = 0
+        while k < n:
+            deadline = t_start + k * dt
+            b.sleep_until(deadline)
+            late = b.clock() - deadline
+            if late > self.fc.max_late_s:  # fell behind: drop samples rather than burst them
+                skip = int(late / dt)
+                self.result.skipped_setpoints += skip
+                k += skip
+                continue
+            i = max(k - n_hold, 0)
+            self._mode = "hold" if k < n_hold else "draw"
+            vel = traj.vel[i] if k >= n_hold else np.zeros(3)
+            acc = traj.acc[i] if k >= n_hold else np.zeros(3)
+            b.send_full_state(traj.pos[i], vel, acc, q_xyzw[i], traj.rates[i])
+            self._send_times.append(b.clock())
+            self._sp_pos, self._sp_vel = traj.pos[i], vel
+            self._next = deadline + dt
+            self._tick(wait=False)
+            if self._abort_reason is not None:
+                raise _Abort
+            k += 1
+
+    def _handover(self, mode: str, target: np.ndarray) -> None:
+        """Low-level -> high-level: the go_to is issued, then notify-stop (never a stop setpoint)."""
+        tel = self._latest()
+        dur = max(float(np.linalg.norm(target - tel.pos)) / self.fc.goto_speed_mps, 0.5)
+        self._mode = mode
+        self._sp_pos, self._sp_vel = target, np.full(3, math.nan)
+        self.b.hl_go_to(target, yaw_of(self.traj.quat[-1]), dur)
+        self.b.notify_setpoint_stop(self.fc.handover_valid_ms)
+        self._event(f"{mode}: handed back to the high-level commander")
+        self._wait(dur + self.fc.settle_s, abortable=False)
+
+    def _abort_lift(self) -> None:
+        self._event(f"aborting: {self._abort_reason}")
+        tel = self._latest()
+        target = tel.pos + [0.0, 0.0, self.fc.lift_height_m]
+        target[2] = max(target[2], self._start[2] + self.fc.lift_height_m)
+        self._handover("abort", target)
+
+    def _land(self, hover_z: float, yaw: float) -> None:
+        fc = self.fc
+        xy = self._start[:2] if fc.land_at_takeoff else np.asarray(fc.landing_xy_m, float)
+        z_to = float(self._start[2] + fc.takeoff_height_m)
+        above = np.array([xy[0], xy[1], max(z_to, self._latest().pos[2])])
+        self._hl_go_nonabort("goto", above, yaw, fc.goto_speed_mps)
+        tel = self._latest()
+        dur = max(float(tel.pos[2] - self._start[2]) / fc.land_speed_mps, 0.5)
+        self._mode = "land"
+        self._sp_pos = np.array([xy[0], xy[1], self._start[2]])
+        self.b.hl_land(float(self._start[2]), dur)
+        self._event(f"land: {dur:.2f} s")
+        self._wait(dur + fc.settle_s, abortable=False)
+        self._mode = "landed"
+        t_end = self.b.clock() + 5.0
+        while self._latest().pos[2] > self._start[2] + fc.landed_height_m:
+            if self.b.clock() > t_end:
+                self._event("still above the landing height after 5 s: not stopping the motors")
+                self._airborne = False
+                return
+            self._tick()
+        self.b.hl_stop()
+        self._airborne = False
+        self._event("landed")
+        self._wait(0.1, abortable=False)
+
+    def _hl_go_nonabort(self, mode: str, target: np.ndarray, yaw: float, speed: float) -> None:
+        tel = self._latest()
+        dur = max(float(np.linalg.norm(target - tel.pos)) / speed, 0.5)
+        self._mode = mode
+        self._sp_pos, self._sp_vel = target, np.full(3, math.nan)
+        self.b.hl_go_to(target, yaw, dur)
+        self._wait(dur + self.fc.settle_s, abortable=False)
+
+    def _emergency_land(self, reason: str) -> None:
+        """After an exception in the air: lift off the board and land, as cleanly as possible."""
+        if self._abort_reason is None:
+            self._abort_reason = reason
+        try:
+            self._abort_lift()
+            self._land(self._start[2] + self.fc.takeoff_height_m, 0.0)
+        except LinkLost:
+            self._best_effort_land()
+        except BaseException:  # noqa: BLE001
+            self._best_effort_land()
+            raise
+
+    def _best_effort_land(self) -> None:
+        """The link is gone or broken: ask for a landing in case anything still gets through."""
+        if not self._airborne:
+            return
+        try:
+            self.b.hl_land(float(self._start[2]), 3.0)
+            self.b.notify_setpoint_stop(self.fc.handover_valid_ms)
+        except Exception:  # noqa: BLE001 - nothing more can be done over a dead link
+            pass
+
+    # ----- ticks -----
+    def _latest(self) -> Telemetry:
+        tel = self.b.telemetry()
+        if tel is None:
+            raise LinkLost("no telemetry received")
+        return tel
+
+    def _tick(self, wait: bool = True) -> Telemetry:
+        """Wait for the next tick (unless already there), check the link and limits, log a row."""
+        if wait:
+            self.b.sleep_until(self._next)
+            self._next = max(self._next + self.dt, self.b.clock() - self.dt)
+        now = self.b.clock()
+        err = self.b.link_error()
+        if err:
+            raise LinkLost(err)
+        tel = self.b.telemetry()
+        if tel is None or now - tel.t_s > self.fc.link_timeout_s:
+            if now - self._t0 > self.fc.link_timeout_s:
+                age = "never" if tel is None else f"{now - tel.t_s:.2f} s ago"
+                raise LinkLost(f"no telemetry for {self.fc.link_timeout_s:g} s (last {age})")
+        if tel is not None and self._airborne and self._mode in ("hold", "draw", "goto", "descend"):
+            fault = self._monitor.fault(now, self.b.board.pos_to_world(tel.pos), tel.vbat)
+            if fault:
+                self.request_abort(fault)
+        assert self._log is not None
+        self._log.write(
+            self.b.log_row(MODES.index(self._mode), now - self._t0, self._sp_pos, self._sp_vel, tel)
+        )
+        self.result.rows += 1
+        if tel is None:
+            return Telemetry(t_s=now, pos=np.full(3, math.nan))
+        return tel
+
+    def _event(self, msg: str) -> None:
+        self.result.events.append((self.b.clock() - self._t0, msg))
+        if self._on_event is not None:
+            self._on_event(msg)

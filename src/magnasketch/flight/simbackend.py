@@ -1,0 +1,148 @@
+"""In-process backend: the flight sequence drives a virtual Crazyflie directly, in simulated time.
+
+The vehicle is ``magnasketch.sim.vehicle.VirtualCrazyflie`` (or, where asked for, the kinematic
+test double :class:`magnasketch.flight.standin.KinematicStandIn`). Setpoints go through the same
+int16 quantisation as over the radio; time advances only when the sequence waits, so a flight runs
+as fast as the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any
+
+import numpy as np
+
+from magnasketch.config import Config
+from magnasketch.crtp.codec import quantize_full_state
+from magnasketch.flight.backend import Telemetry, telemetry_row
+from magnasketch.flight.board import BoardPose
+from magnasketch.flightlog import MODES
+
+VEHICLES = ("auto", "sim", "kinematic")
+
+
+def make_vehicle(cfg: Config, kind: str = "auto", **kw: Any) -> Any:
+    """A virtual Crazyflie: 'sim' (the simulator), 'kinematic' (test double), 'auto' (sim if any)."""
+    if kind not in VEHICLES:
+        from magnasketch.errors import UserError
+
+        raise UserError(f"unknown vehicle {kind!r}: choose one of {', '.join(VEHICLES)}")
+    if kind in ("auto", "sim"):
+        try:
+            from magnasketch.sim.vehicle import VirtualCrazyflie
+        except ImportError:
+            if kind == "sim":
+                raise
+            warnings.warn(
+                "magnasketch.sim.vehicle is not available: using the kinematic stand-in",
+                stacklevel=2,
+            )
+        else:
+            return VirtualCrazyflie(cfg, **kw)
+    from magnasketch.flight.standin import KinematicStandIn
+
+    return KinematicStandIn(cfg, **kw)
+
+
+def estimate_telemetry(vehicle: Any, t_s: float) -> Telemetry:
+    """Telemetry (board frame) from a virtual Crazyflie's ``estimate()`` and ``motors()``."""
+    e = vehicle.estimate()
+    g = e.get
+    return Telemetry(
+        t_s=t_s,
+        pos=np.array([e["stateEstimate.x"], e["stateEstimate.y"], e["stateEstimate.z"]]),
+        vel=np.array(
+            [g("stateEstimate.vx", 0.0), g("stateEstimate.vy", 0.0), g("stateEstimate.vz", 0.0)]
+        ),  # fmt: skip
+        quat_xyzw=np.array(
+            [
+                g("stateEstimate.qx", 0.0),
+                g("stateEstimate.qy", 0.0),
+                g("stateEstimate.qz", 0.0),
+                g("stateEstimate.qw", 1.0),
+            ]
+        ),  # fmt: skip
+        var=np.array(
+            [g("kalman.varPX", math.nan), g("kalman.varPY", math.nan), g("kalman.varPZ", math.nan)]
+        ),  # fmt: skip
+        vbat=float(g("pm.vbat", math.nan)),
+        motors=np.asarray(vehicle.motors(), float),
+    )
+
+
+class SimBackend:
+    """The :class:`magnasketch.flight.backend.Backend` over an in-process virtual Crazyflie."""
+
+    name = "sim"
+
+    def __init__(self, vehicle: Any, board: BoardPose | None = None) -> None:
+        self.vehicle = vehicle
+        self.board = board or BoardPose()
+
+    def connect(self) -> None:
+        """Nothing to open."""
+
+    def close(self) -> None:
+        """Nothing to close."""
+
+    def clock(self) -> float:
+        """Simulated time (s)."""
+        return float(self.vehicle.t)
+
+    def sleep_until(self, t_s: float) -> None:
+        """Advance the simulation to ``t_s``."""
+        dt = t_s - float(self.vehicle.t)
+        if dt > 1e-9:
+            self.vehicle.advance(dt)
+
+    def telemetry(self) -> Telemetry:
+        """The estimate now."""
+        return estimate_telemetry(self.vehicle, self.clock())
+
+    def link_error(self) -> str | None:
+        """Never: there is no link."""
+        return None
+
+    def set_param(self, name: str, value: float) -> None:
+        """Set a firmware parameter."""
+        self.vehicle.set_param(name, value)
+
+    def send_full_state(self, pos, vel, acc, quat_xyzw, rates_radps) -> None:  # noqa: ANN001
+        """Full-state setpoint, quantised as over the radio."""
+        self.vehicle.setpoint_full_state(
+            *quantize_full_state(pos, vel, acc, quat_xyzw, rates_radps)
+        )
+
+    def notify_setpoint_stop(self, remain_valid_ms: int) -> None:
+        """Hand priority back to the high-level commander."""
+        self.vehicle.notify_setpoint_stop(remain_valid_ms)
+
+    def hl_takeoff(self, z_m: float, duration_s: float) -> None:
+        """High-level take-off."""
+        self.vehicle.hl_takeoff(z_m, duration_s)
+
+    def hl_land(self, z_m: float, duration_s: float) -> None:
+        """High-level landing."""
+        self.vehicle.hl_land(z_m, duration_s)
+
+    def hl_go_to(self, pos: np.ndarray, yaw_rad: float, duration_s: float) -> None:
+        """High-level go_to (absolute)."""
+        self.vehicle.hl_go_to(float(pos[0]), float(pos[1]), float(pos[2]), yaw_rad, duration_s)
+
+    def hl_stop(self) -> None:
+        """High-level stop."""
+        self.vehicle.hl_stop()
+
+    def log_row(self, mode: int, t_s: float, sp_pos, sp_vel, tel) -> list[float]:  # noqa: ANN001
+        """The simulator's full row (true state, contact, ink), on the sequence's time base."""
+        try:
+            row = list(self.vehicle.log_row(MODES[mode]))
+        except (AttributeError, NotImplementedError):
+            return telemetry_row(mode, t_s, sp_pos, sp_vel, tel)
+        row[0] = t_s
+        for i in range(3):
+            if math.isnan(row[2 + i]) and not math.isnan(sp_pos[i]):
+                row[2 + i] = float(sp_pos[i])
+        return row

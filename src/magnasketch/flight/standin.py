@@ -1,0 +1,303 @@
+"""TEST DOUBLE: a kinematic stand-in for ``magnasketch.sim.vehicle.VirtualCrazyflie``.
+
+Same methods, much simpler inside: a critically damped point mass tracking the commanded position
+(velocity and acceleration fed forward), a high-level planner moving along min-jerk segments, the
+firmware's priority rules between low-level and high-level setpoints (as strict as the real one: a
+high-level commander without a plan cuts the motors), the setpoint watchdog, a Kalman variance that
+settles after a reset, a sagging battery and an ink trace. The floor is the board surface (z = 0,
+board frame): the drone takes off from and lands on the board. It exists so the flight sequence, the
+CRTP server and the cflib backend can be tested fast and deterministically; it is no physics model.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES
+
+_WATCHDOG_LEVEL_S = 0.5
+_WATCHDOG_STOP_S = 2.0
+
+
+class _Segment:
+    """A min-jerk move from p0 to p1 (board frame, m) starting at t0 lasting ``dur`` s."""
+
+    def __init__(self, p0: np.ndarray, p1: np.ndarray, t0: float, dur: float, kind: str) -> None:
+        self.p0, self.p1, self.t0, self.dur, self.kind = p0, p1, t0, max(dur, 1e-3), kind
+
+    def eval(self, t: float) -> tuple[np.ndarray, np.ndarray, bool]:
+        s = min(max((t - self.t0) / self.dur, 0.0), 1.0)
+        h = 10 * s**3 - 15 * s**4 + 6 * s**5
+        dh = (30 * s**2 - 60 * s**3 + 30 * s**4) / self.dur
+        d = self.p1 - self.p0
+        return self.p0 + h * d, dh * d, s >= 1.0
+
+
+class KinematicStandIn:
+    """A fast kinematic Crazyflie with the VirtualCrazyflie interface (board frame, SI units)."""
+
+    def __init__(
+        self,
+        cfg: object | None = None,
+        *,
+        seed: int = 0,
+        controller: str = "pid",
+        noise: str = "lighthouse",
+        truth: object | None = None,
+        board_offset_m: float = 0.0,
+        start_xy: tuple[float, float] = (0.0, 0.0),
+        vbat0_V: float = 4.1,
+        drain_Vps: float = 0.002,
+        bandwidth_hz: float = 3.0,
+    ) -> None:
+        self.t = 0.0
+        self.pos = np.array([start_xy[0], start_xy[1], 0.0])
+        self.vel = np.zeros(3)
+        self.yaw = 0.0
+        self.motors_on = False
+        self.crashed = False
+        self.status = "landed"
+        self._rng = np.random.default_rng(seed)
+        self._noise = 0.0007 if noise == "lighthouse" else 0.0
+        self._w = 2 * math.pi * bandwidth_hz
+        self._params: dict[str, float] = {
+            "stabilizer.controller": 2.0 if controller == "mellinger" else 1.0,
+            "commander.enHighLevel": 1.0,
+            "kalman.resetEstimation": 0.0,
+        }
+        self._reset_t = -1e9
+        self._vbat0, self._drain, self._flown_s = vbat0_V, drain_Vps, 0.0
+        # setpoint state
+        self._prio = "hl"  # who owns the motors: "hl" or "ll"
+        self._ll: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._ll_t = -1e9
+        self._ll_valid_until: float | None = None
+        self._seg: _Segment | None = None
+        self._sp_pos = self.pos.copy()
+        self._sp_vel = np.zeros(3)
+        self._ink: list[list[tuple[float, float]]] = []
+        self._inking = False
+
+    # ----- commander inputs (board frame) -----
+    def setpoint_full_state(self, pos, vel, acc, quat_xyzw, rates_radps) -> None:  # noqa: ANN001
+        """A low-level full-state setpoint: takes priority over the high-level commander."""
+        self._ll = (np.asarray(pos, float), np.asarray(vel, float), np.asarray(acc, float))
+        self._low_level()
+
+    def setpoint_position(self, x: float, y: float, z: float, yaw_deg: float) -> None:
+        """A low-level position setpoint."""
+        self._ll = (np.array([x, y, z], float), np.zeros(3), np.zeros(3))
+        self._low_level()
+
+    def _low_level(self) -> None:
+        self._prio, self._ll_t, self._ll_valid_until = "ll", self.t, None
+        self._seg = None  # a low-level setpoint disables the high-level planner
+        self.motors_on = True
+
+    def setpoint_stop(self) -> None:
+        """Motors off now."""
+        self._ll = None
+        self._motors_off()
+
+    def notify_setpoint_stop(self, remain_valid_ms: int = 0) -> None:
+        """Hand priority back to the high-level commander after ``remain_valid_ms``."""
+        if self._prio == "ll":
+            self._ll_valid_until = self.t + remain_valid_ms / 1000.0
+
+    def hl_takeoff(self, height_m: float, duration_s: float) -> None:
+        """Vertical take-off to the absolute height ``height_m``."""
+        self._plan(np.array([self.pos[0], self.pos[1], height_m]), duration_s, "takeoff")
+
+    def hl_land(self, height_m: float, duration_s: float) -> None:
+        """Vertical landing to the absolute height ``height_m``; motors stop at the end."""
+        self._plan(np.array([self.pos[0], self.pos[1], height_m]), duration_s, "land")
+
+    def hl_go_to(
+        self,
+        x: float,
+        y: float,
+        z: float,
+        yaw_rad: float,
+        duration_s: float,
+        relative: bool = False,
+    ) -> None:
+        """Go to a point (absolute, or relative to the current position)."""
+        p = np.array([x, y, z], float)
+        self._plan(self._start_point() + p if relative else p, duration_s, "goto")
+
+    def hl_stop(self) -> None:
+        """Stop the high-level planner: motors off if it has priority."""
+        self._seg = None
+        if self._prio == "hl":
+            self._motors_off()
+
+    def _start_point(self) -> np.ndarray:
+        return self._sp_pos.copy() if self._prio == "hl" and self.motors_on else self.pos.copy()
+
+    def _plan(self, target: np.ndarray, dur: float, kind: str) -> None:
+        self._seg = _Segment(self._start_point(), target, self.t, dur, kind)
+        if self._prio == "hl":
+            self.motors_on = True
+
+    def _motors_off(self) -> None:
+        if self.motors_on and self.pos[2] > 0.02:
+            self.crashed, self.status = True, "crashed"
+        self.motors_on = False
+        self._prio = "hl"
+
+    # ----- parameters -----
+    def set_param(self, name: str, value: float) -> None:
+        """Set a firmware parameter (stabilizer.controller, commander.enHighLevel, kalman.*)."""
+        self._params[name] = float(value)
+        if name == "kalman.resetEstimation" and float(value) >= 1:
+            self._reset_t = self.t
+
+    def get_param(self, name: str) -> float:
+        """Read a firmware parameter."""
+        return self._params[name]
+
+    # ----- simulation -----
+    def advance(self, dt_s: float) -> None:
+        """Run the commander and the point-mass dynamics for ``dt_s`` seconds in 1 ms steps."""
+        n = max(1, int(round(dt_s / 0.001)))
+        h = dt_s / n
+        for _ in range(n):
+            self._step(h)
+
+    def _setpoint(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        if self._prio == "ll":
+            if self._ll_valid_until is not None and self.t >= self._ll_valid_until:
+                self._prio = "hl"
+                if self._seg is None:
+                    self._motors_off()  # a high-level commander with no plan stops the motors
+                    return None
+            else:
+                age = self.t - self._ll_t
+                if age > _WATCHDOG_STOP_S:
+                    self._motors_off()
+                    return None
+                if age > _WATCHDOG_LEVEL_S and self._ll is not None:
+                    return self.pos.copy(), np.zeros(3), np.zeros(3)
+                return self._ll
+        if self._seg is None:
+            if self.motors_on:
+                self._motors_off()
+            return None
+        p, v, done = self._seg.eval(self.t)
+        if done and self._seg.kind == "land":
+            self._seg = None
+            self._motors_off()
+            return None
+        return p, v, np.zeros(3)
+
+    def _step(self, h: float) -> None:
+        sp = self._setpoint() if self.motors_on else None
+        if sp is not None:
+            p, v, a = sp
+            self._sp_pos, self._sp_vel = p.copy(), v.copy()
+            acc = self._w**2 * (p - self.pos) + 2 * self._w * (v - self.vel) + a
+            self._flown_s += h
+        else:
+            acc = np.array([0.0, 0.0, -9.81]) if self.pos[2] > 0 else -self.vel / h
+        self.vel = self.vel + h * acc
+        self.pos = self.pos + h * self.vel
+        if self.pos[2] < 0.0:
+            self.pos[2] = 0.0
+            self.vel[2] = max(self.vel[2], 0.0)
+            if not self.motors_on:
+                self.vel[:] = 0.0
+        if not self.crashed:
+            self.status = "flying" if self.motors_on else "landed"
+        self.t += h
+        self._ink_step()
+
+    def _ink_step(self) -> None:
+        touching = self.pos[2] <= 0.0005
+        if touching:
+            pt = (float(self.pos[0]), float(self.pos[1]))
+            if not self._inking:
+                self._ink.append([pt])
+            elif math.dist(pt, self._ink[-1][-1]) > 2e-4:
+                self._ink[-1].append(pt)
+        self._inking = touching
+
+    # ----- telemetry -----
+    def estimate(self) -> dict[str, float]:
+        """The onboard estimate: stateEstimate.*, kalman.varP*, pm.vbat."""
+        n = self._rng.normal(0.0, self._noise, 3) if self._noise else np.zeros(3)
+        p = self.pos + n
+        var = 1e-5 + 0.02 * math.exp(-(self.t - self._reset_t) / 0.3)
+        cz, sz = math.cos(self.yaw / 2), math.sin(self.yaw / 2)
+        return {
+            "stateEstimate.x": float(p[0]),
+            "stateEstimate.y": float(p[1]),
+            "stateEstimate.z": float(p[2]),
+            "stateEstimate.vx": float(self.vel[0]),
+            "stateEstimate.vy": float(self.vel[1]),
+            "stateEstimate.vz": float(self.vel[2]),
+            "stateEstimate.qx": 0.0,
+            "stateEstimate.qy": 0.0,
+            "stateEstimate.qz": sz,
+            "stateEstimate.qw": cz,
+            "kalman.varPX": var,
+            "kalman.varPY": var,
+            "kalman.varPZ": var,
+            "pm.vbat": self._vbat0
+            - self._drain * self._flown_s
+            - (0.25 if self.motors_on else 0.0),
+        }
+
+    def motors(self) -> np.ndarray:
+        """Motor commands in [0, 1]."""
+        return np.full(4, 0.55 if self.motors_on else 0.0)
+
+    def true_state(self) -> np.ndarray:
+        """(13,) [r, q scalar first, v world, w body]."""
+        return np.concatenate([self.pos, [math.cos(self.yaw / 2), 0, 0, math.sin(self.yaw / 2)],
+                               self.vel, np.zeros(3)])  # fmt: skip
+
+    def contact(self) -> tuple[np.ndarray, float, bool]:
+        """(tip position (3,), normal force N, inking)."""
+        touching = bool(self.pos[2] <= 0.0005)
+        return self.pos.copy(), (0.05 if touching else 0.0), touching and self.motors_on
+
+    def log_row(self, mode: str) -> list[float]:
+        """One row for :data:`magnasketch.flightlog.FLIGHTLOG_HEADER`."""
+        e = self.estimate()
+        x = self.true_state()
+        tip, fn, ink = self.contact()
+        m = self.motors()
+        row = [self.t, float(MODES.index(mode)), *self._sp_pos, *self._sp_vel,
+               e["stateEstimate.x"], e["stateEstimate.y"], e["stateEstimate.z"],
+               e["stateEstimate.vx"], e["stateEstimate.vy"], e["stateEstimate.vz"],
+               *x[0:7], 0.0, 0.0, math.degrees(self.yaw), *m, e["pm.vbat"],
+               fn, *tip, float(ink)]  # fmt: skip
+        assert len(row) == len(FLIGHTLOG_HEADER)
+        return row
+
+    def ink_strokes(self) -> list[np.ndarray]:
+        """The inked polylines (board frame, m)."""
+        return [np.asarray(s) for s in self._ink if len(s) > 1]
+
+    def render_png(
+        self, path: str | Path, width_m: float = 0.4, height_m: float = 0.3, px_m: float = 0.0005
+    ) -> None:
+        """Write the ink on the board as a PNG (black on white, board centred, y up)."""
+        from PIL import Image, ImageDraw
+
+        from magnasketch.fileio import atomic_path
+
+        wpx, hpx = int(round(width_m / px_m)), int(round(height_m / px_m))
+        img = Image.new("L", (wpx, hpx), 255)
+        d = ImageDraw.Draw(img)
+        for s in self._ink:
+            pts = [((x + width_m / 2) / px_m, (height_m / 2 - y) / px_m) for x, y in s]
+            if len(pts) > 1:
+                d.line(pts, fill=0, width=2)
+            else:
+                d.point(pts, fill=0)
+        with atomic_path(path) as tmp:
+            img.save(tmp, format="PNG")

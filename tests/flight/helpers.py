@@ -1,0 +1,28 @@
+"""Small trajectories for flight tests (board frame, SI units)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from magnasketch.trajectory import Trajectory
+
+
+def figure8(duration_s: float = 4.0, a_m: float = 0.08, dt_s: float = 0.01) -> Trajectory:
+    """A pen-down figure-8 (Lissajous 1:2) centred on the board, level attitude."""
+    t = np.arange(0.0, duration_s + 1e-9, dt_s)
+    w = 2 * np.pi / duration_s
+    pos = np.column_stack([a_m * np.sin(w * t), 0.5 * a_m * np.sin(2 * w * t), np.zeros_like(t)])
+    vel = np.column_stack([a_m * w * np.cos(w * t), a_m * w * np.cos(2 * w * t), np.zeros_like(t)])
+    acc = np.column_stack(
+        [-a_m * w**2 * np.sin(w * t), -2 * a_m * w**2 * np.sin(2 * w * t), np.zeros_like(t)]
+    )
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (len(t), 1))
+    x = np.column_stack([pos, quat, vel, np.zeros((len(t), 3))])
+    return Trajectory(t=t, x=x, acc=acc, u=np.full((len(t), 4), 0.5))
+
+
+def with_pos(traj: Trajectory, pos: np.ndarray) -> Trajectory:
+    """``traj`` with its positions replaced."""
+    x = traj.x.copy()
+    x[:, 0:3] = pos
+    return Trajectory(t=traj.t, x=x, acc=traj.acc, u=traj.u)
