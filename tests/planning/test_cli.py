@@ -121,3 +121,18 @@ def test_strokes_outside_board_and_empty_drawing(tmp_path: Path, paper_dir: Path
         plan(Drawing(strokes=(np.array([[0.0, 0.0], [np.nan, 0.0]]),)), cfg)
     with pytest.raises(UserError, match="unknown planning setting"):
         plan(Drawing(strokes=(np.zeros((2, 2)),)), cfg, sped_mps=0.1)
+
+
+def test_paper_comparison_rows(paper_dir: Path) -> None:
+    from magnasketch.planning.compare import format_rows, paper_comparison
+
+    rows = paper_comparison(paper_dir / "waypoints", load_config())
+    assert {r.shape for r in rows} == {"figure-8", "circle", "cloud"}
+    for r in rows:
+        if r.what.startswith("paper:"):
+            assert r.draw_s == pytest.approx(10.0)
+        if r.what.startswith("ours"):
+            assert r.max_accel_mps2 <= (1.0 if "1 m/s^2" in r.what else 0.5) * (1 + 1e-6)
+    hl = [r for r in rows if r.shape == "figure-8" and r.what.startswith("HL")][0]
+    assert hl.draw_s == pytest.approx(1.372 / 0.075, rel=0.01)
+    assert "x paper" in format_rows(rows)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from magnasketch.cli.app import app
+from magnasketch.cli.app import app, bench_app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
 from magnasketch.errors import UserError
 
@@ -98,3 +98,31 @@ def plan_cmd(
         typer.echo(line)
     if plot is not None:
         typer.echo(f"wrote {plot}")
+
+
+_PaperDirOpt = typer.Option(
+    None,
+    "--paper-dir",
+    help="The paper's waypoints/ folder (default: ../shared/data/paper/waypoints).",
+)
+
+
+@bench_app.command("planning")
+def bench_planning(
+    paper_dir: Path | None = _PaperDirOpt,
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+) -> None:
+    """Our drawing time and speeds vs the paper's timing and its HL baseline (figure-8, circle, cloud)."""
+    from magnasketch.planning.compare import format_rows, paper_comparison
+
+    cfg = get_config(preset, config)
+    tail = Path("shared", "data", "paper", "waypoints")
+    guesses = [Path.cwd().parent / tail, Path(__file__).resolve().parents[4] / tail]
+    folder = paper_dir or next((g for g in guesses if g.is_dir()), guesses[0])
+    if not folder.is_dir():
+        raise UserError(f"paper waypoints folder {folder} not found: pass --paper-dir")
+    rows = paper_comparison(folder, cfg)
+    if not rows:
+        raise UserError(f"no paper waypoint files (f8_FD_newstart.csv, ...) in {folder}")
+    typer.echo(format_rows(rows))

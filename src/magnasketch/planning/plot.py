@@ -27,7 +27,7 @@ def plot_speed(
     speed = np.linalg.norm(ref.vel, axis=1)
     acc = np.linalg.norm(ref.acc, axis=1)
     down = ref.pen > 0.5
-    fig, (ax_v, ax_xy) = plt.subplots(1, 2, figsize=(12, 4.5), width_ratios=[3, 2])
+    fig, (ax_v, ax_xy) = plt.subplots(2, 1, figsize=(10, 9), height_ratios=[1, 1.4])
     ax_v.fill_between(
         ref.t, 0, 1, where=down, color="0.9", transform=ax_v.get_xaxis_transform(), label="pen down"
     )
@@ -55,7 +55,7 @@ def plot_speed(
     ax_xy.set_aspect("equal")
     ax_xy.set_xlabel("x (m)")
     ax_xy.set_ylabel("y (m)")
-    fig.colorbar(lc, ax=ax_xy, label="pen-down speed (m/s)")
+    fig.colorbar(lc, ax=ax_xy, label="pen-down speed (m/s)", orientation="horizontal", shrink=0.6)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
