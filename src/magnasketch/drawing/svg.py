@@ -8,6 +8,7 @@ are not drawn (vpype ignores them). Coordinates come back in CSS pixels (1/96 in
 from __future__ import annotations
 
 import re
+import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -85,7 +86,7 @@ def read_svg_polylines(
     except OSError as e:
         raise UserError(f"cannot read {path}: {e.strerror}") from None
     root = safe_parse_xml(path, data)
-    if _local(root.tag) != "svg":
+    if root.tag not in ("svg", "{http://www.w3.org/2000/svg}svg"):
         raise UserError(f"{path} is XML but not an SVG (root element <{_local(root.tag)}>)")
     n_text = sum(1 for el in root.iter() if isinstance(el.tag, str) and _local(el.tag) == "text")
     if n_text:
@@ -113,15 +114,24 @@ def read_svg_polylines(
     return lines
 
 
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split())[:200]
+
+
 def _read(vp, path: Path, q: float) -> list[np.ndarray]:
     try:
-        lc, _, _ = vp.read_svg(str(path), quantization=q, crop=False)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # scipy quad round-off chatter on degenerate curves
+            lc, _, _ = vp.read_svg(str(path), quantization=q, crop=False)
     except UserError:
         raise
-    except (ValueError, TypeError, ZeroDivisionError, OverflowError, IndexError, KeyError) as e:
-        raise UserError(f"{path}: cannot interpret the SVG geometry ({e}); re-export it") from None
     except ET.ParseError as e:
         raise UserError(f"{path} is not well-formed XML ({e})") from None
+    except Exception as e:  # noqa: BLE001  (svgelements raises many types on odd input)
+        raise UserError(
+            f"{path}: cannot interpret the SVG geometry ({type(e).__name__}: {_one_line(e)}); "
+            "re-export it"
+        ) from None
     out = []
     for line in lc:
         if len(line) == 0:

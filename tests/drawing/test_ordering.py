@@ -1,0 +1,84 @@
+"""Merging touching strokes and ordering strokes to cut pen-up travel."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from magnasketch.drawing.geometry import simplify, total_length
+from magnasketch.drawing.ordering import merge_strokes, order_strokes, pen_up_length
+
+from .helpers import same_up_to_direction
+
+
+def _random_segments(n: int, seed: int = 0) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return [rng.uniform(-0.2, 0.2, (2, 2)) for _ in range(n)]
+
+
+def test_merge_joins_chains_reversing_as_needed_and_keeps_loops_and_loners() -> None:
+    a = np.array([[0.0, 0.0], [1.0, 0.0]])
+    b = np.array([[2.0, 0.0], [1.0, 0.0]])  # drawn backwards relative to a
+    c = np.array([[2.0, 0.0], [2.0, 1.0]])
+    far = np.array([[5.0, 5.0], [6.0, 6.0]])
+    loop = np.array([[0.0, 3.0], [1.0, 3.0], [1.0, 4.0], [0.0, 3.0]])
+    out = merge_strokes([a, b, far, c, loop], tol=1e-6)
+    assert len(out) == 3
+    chain = next(s for s in out if len(s) == 4 and not np.allclose(s[0], s[-1]))
+    assert same_up_to_direction(chain, np.array([[0, 0], [1, 0], [2, 0], [2, 1.0]]))
+    assert any(np.array_equal(s, far) for s in out)
+    assert any(np.array_equal(s, loop) for s in out)
+
+
+def test_merge_respects_tolerance() -> None:
+    a = np.array([[0.0, 0.0], [1.0, 0.0]])
+    b = np.array([[1.001, 0.0], [2.0, 0.0]])
+    assert len(merge_strokes([a, b], tol=1e-4)) == 2
+    assert len(merge_strokes([a, b], tol=2e-3)) == 1
+
+
+def test_two_opt_beats_greedy_beats_input_order_on_random_segments() -> None:
+    strokes = _random_segments(400, seed=3)
+    none = pen_up_length(order_strokes(strokes, (0, 0), "none"), (0, 0))
+    greedy = pen_up_length(order_strokes(strokes, (0, 0), "greedy"), (0, 0))
+    two = pen_up_length(order_strokes(strokes, (0, 0), "2opt"), (0, 0))
+    assert greedy < 0.2 * none
+    assert two < 0.92 * greedy
+
+
+def test_order_starts_near_the_given_start_point() -> None:
+    strokes = _random_segments(50, seed=5)
+    corner = (-0.2, -0.2)
+    first = order_strokes(strokes, corner)[0][0]
+    ends = np.concatenate([[s[0], s[-1]] for s in strokes])
+    nearest = np.linalg.norm(ends - corner, axis=1).min()
+    assert np.linalg.norm(first - corner) <= nearest + 0.05
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1)), min_size=2, max_size=5),
+        min_size=1,
+        max_size=30,
+    ),
+    st.sampled_from(["2opt", "greedy"]),
+)
+def test_ordering_is_a_permutation_with_reversals(raw, method) -> None:
+    strokes = [np.array(s, dtype=float) for s in raw]
+    out = order_strokes(strokes, (0.0, 0.0), method)
+    assert len(out) == len(strokes)
+    unused = list(range(len(strokes)))
+    for s in out:
+        k = next(i for i in unused if same_up_to_direction(s, strokes[i], 0.0))
+        unused.remove(k)
+    assert total_length(out) == total_length(strokes) or np.isclose(
+        total_length(out), total_length(strokes)
+    )
+
+
+def test_simplify_drops_collinear_points_and_keeps_corners() -> None:
+    p = np.array([[0, 0], [1, 0.0001], [2, 0], [2, 1], [2, 2.0]])
+    assert np.array_equal(simplify(p, 0.01), np.array([[0, 0], [2, 0], [2, 2.0]]))
+    assert len(simplify(p, 0.0)) == 5
