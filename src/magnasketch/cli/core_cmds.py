@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from magnasketch.cli.app import app, config_app, model_app
+from magnasketch.cli.app import app, bench_app, config_app, model_app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
 
 
@@ -111,3 +111,41 @@ def optimize(
     for line in summary.lines():
         typer.echo(line)
     typer.echo(f"wrote {output}")
+
+
+@bench_app.command("mpc")
+def bench_mpc(
+    reference: Path | None = typer.Argument(
+        None, help="Reference CSV (default: the paper's 1000-step figure-8 from ../shared)."
+    ),
+    horizons: str = typer.Option("20,75", help="Comma-separated horizons to run."),
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+    paper_steps: int = typer.Option(
+        8, help="Steps the paper's rebuilt-every-step approach solves."
+    ),
+) -> None:
+    """The paper's approach, cvxpy with parameters, OSQP and ours on the same QPs, side by side."""
+    from magnasketch.errors import UserError
+    from magnasketch.mpc.bench import format_results, run_benchmark
+    from magnasketch.reference import read_reference
+
+    cfg = get_config(preset, config)
+    if reference is None:
+        reference = (
+            Path(__file__).resolve().parents[3].parent
+            / "shared/data/paper/waypoints/f8_FD_newstart.csv"
+        )
+        if not reference.is_file():
+            raise UserError(
+                "no default reference here: pass a reference CSV (e.g. from 'magnasketch plan')"
+            )
+    ref = read_reference(reference, dt=cfg.mpc.dt_s)
+    try:
+        hs = [int(h) for h in horizons.split(",")]
+    except ValueError:
+        raise UserError(f"--horizons must be comma-separated integers, got {horizons!r}") from None
+    for h in hs:
+        res = run_benchmark(ref, cfg, h, paper_steps=paper_steps)
+        typer.echo(format_results(res, h, len(ref)))
+        typer.echo("")

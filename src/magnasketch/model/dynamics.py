@@ -195,3 +195,12 @@ def step_each(X: np.ndarray, u: np.ndarray, p: np.ndarray, h: float) -> np.ndarr
     for k in range(X.shape[0]):
         out[k] = rk4_step(X[k], u, p, h)
     return out
+
+
+@njit(cache=True)
+def contact_batch(X: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """contact_info for each row of X (N, 13): (N, 8)."""
+    out = np.empty((X.shape[0], 8), dtype=X.dtype)
+    for k in range(X.shape[0]):
+        out[k] = contact_info(X[k], p)
+    return out

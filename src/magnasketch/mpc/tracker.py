@@ -17,7 +17,7 @@ from magnasketch.config import Config
 from magnasketch.errors import SolverError, UserError
 from magnasketch.model import params as P
 from magnasketch.model.attitude import difference, quat_conj, quat_mul, thrust_attitude
-from magnasketch.model.dynamics import rk4_step, rotate, state_derivative
+from magnasketch.model.dynamics import contact_batch, rk4_step, state_derivative
 from magnasketch.model.dynamics import step_each as rollout_each
 from magnasketch.model.equilibrium import hover
 from magnasketch.model.linearize import LinearModel, dlqr, linearize
@@ -96,8 +96,6 @@ def reference_states(ref: Reference, g: float) -> np.ndarray:
 def reference_inputs(xref: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:
     """Motor commands (T, 4) that produce the reference's acceleration and angular acceleration
     (inverse dynamics through the mixer; contact forces at the reference included)."""
-    from magnasketch.model.dynamics import contact_info
-
     T = len(xref)
     wdot = np.gradient(xref[:, 10:13], dt, axis=0) if T > 1 else np.zeros((T, 3))
     acc = np.gradient(xref[:, 7:10], dt, axis=0) if T > 1 else np.zeros((T, 3))
@@ -111,15 +109,21 @@ def reference_inputs(xref: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:
         ]
     )
     J = p[P.JXX : P.JZZ + 1]
-    out = np.empty((T, 4))
-    for k in range(T):
-        c = contact_info(xref[k], p)
-        zb = rotate(xref[k, 3:7], 0.0, 0.0, 1.0)
-        f = p[P.MASS] * (acc[k] + np.array([0.0, 0.0, p[P.GRAV]])) - c[5:8]
-        w = xref[k, 10:13]
-        tau = J * wdot[k] + np.cross(w, J * w)
-        out[k] = np.linalg.solve(mix, np.array([f @ np.array(zb), *tau]))
-    return out
+    contact = contact_batch(xref, p)
+    q = xref[:, 3:7]
+    zb = np.stack(
+        [
+            2 * (q[:, 1] * q[:, 3] + q[:, 0] * q[:, 2]),
+            2 * (q[:, 2] * q[:, 3] - q[:, 0] * q[:, 1]),
+            1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2),
+        ],
+        axis=1,
+    )
+    f = p[P.MASS] * (acc + np.array([0.0, 0.0, p[P.GRAV]])) - contact[:, 5:8]
+    w = xref[:, 10:13]
+    tau = J * wdot + np.cross(w, J * w)
+    wrench = np.column_stack([np.sum(f * zb, axis=1), tau])
+    return wrench @ np.linalg.inv(mix).T
 
 
 def cost_matrices(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -161,6 +165,31 @@ def build_mpc(
     return mpc, lin, p
 
 
+def prepare_windows(
+    ref: Reference, cfg: Config, mpc: CondensedMPC, lin: LinearModel
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(base state, targets r, affine offsets c, reference input deviations ur), each padded by
+    N + 1 rows past the reference's end (holding its last position at rest)."""
+    p = P.pack(cfg.model)
+    h, N = cfg.mpc.dt_s, mpc.N
+    base = lin.x_eq.copy()
+    base[0:3] = 0.0
+    xref = reference_states(ref, cfg.model.gravity_mps2)
+    T = len(ref)
+    xpad = np.vstack([xref, np.repeat(xref[-1:], N + 1, axis=0)])
+    xpad[T:, 7:13] = 0.0
+    xpad[T:, 3:7] = lin.x_eq[3:7]
+    r = difference(xpad, base)
+    if cfg.mpc.affine_correction:
+        nxt = rollout_each(xpad, lin.u_eq, p, h)
+        c = difference(nxt, base) - r @ lin.A.T
+        ur = reference_inputs(xpad, p, h) - lin.u_eq
+    else:
+        c = np.zeros_like(r)
+        ur = np.zeros((len(r), 4))
+    return base, r, c, ur
+
+
 def track(
     ref: Reference,
     cfg: Config,
@@ -180,20 +209,9 @@ def track(
     t_start = time.perf_counter()
     mpc, lin, p = build_mpc(cfg, horizon)
     N, h = mpc.N, cfg.mpc.dt_s
-    base = lin.x_eq.copy()
-    base[0:3] = 0.0
+    base, r, c, ur = prepare_windows(ref, cfg, mpc, lin)
     xref = reference_states(ref, cfg.model.gravity_mps2)
     T = len(ref)
-    xpad = np.vstack([xref, np.repeat(xref[-1:], N + 1, axis=0)])
-    xpad[T:, 7:13] = 0.0  # hold still at the end
-    r = difference(xpad, base)
-    if cfg.mpc.affine_correction:
-        nxt = rollout_each(xpad, lin.u_eq, p, h)
-        c = difference(nxt, base) - r @ lin.A.T
-        ur = reference_inputs(xpad, p, h) - lin.u_eq
-    else:
-        c = np.zeros_like(r)
-        ur = np.zeros((len(r), 4))
     X = np.empty((T, 13))
     U = np.empty((T, 4))
     X[0] = xref[0] if x0 is None else x0
