@@ -1,1 +1,177 @@
-"""Commands of this stage register onto magnasketch.cli.app here."""
+"""Flight commands: fly, sim-server, calibrate-board."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from magnasketch.cli.app import app
+from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
+
+BoardOpt = typer.Option(
+    None,
+    "--board",
+    help="Board pose in the positioning frame: x,y,z[,yaw_deg] of its centre and drawing surface "
+    "(default: flight.board_origin_m / board_yaw_rad from the config).",
+)
+
+
+def _xy(text: str | None, what: str) -> tuple[float, float] | None:
+    from magnasketch.errors import UserError
+
+    if text is None:
+        return None
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise UserError(f"{what} {text!r}: give two numbers x,y in metres") from None
+    return x, y
+
+
+def _flight_config(preset, config, controller, board, landing):  # noqa: ANN001, ANN202
+    import dataclasses
+
+    from magnasketch.flight.board import BoardPose, parse_board
+
+    cfg = get_config(preset, config)
+    fc = cfg.flight
+    if controller is not None:
+        fc = dataclasses.replace(fc, controller=controller)
+    if landing is not None:
+        fc = dataclasses.replace(fc, land_at_takeoff=False, landing_xy_m=landing)
+    pose = parse_board(board) if board else BoardPose.from_config(fc)
+    fc = dataclasses.replace(fc, board_origin_m=pose.origin_m, board_yaw_rad=pose.yaw_rad)
+    return dataclasses.replace(cfg, flight=fc), pose
+
+
+@app.command("fly")
+def fly_cmd(
+    trajectory: Path = typer.Argument(..., help="Trajectory CSV (board frame) from 'optimize'."),
+    uri: str = typer.Option(
+        "sim://", "--uri", help="sim:// (in-process virtual drone), udp://HOST:PORT, radio://..."
+    ),
+    out: Path = typer.Option(Path("run"), "--out", "-o", help="Run folder for log.csv etc."),
+    controller: str | None = typer.Option(None, "--controller", help="pid or mellinger."),
+    board: str | None = BoardOpt,
+    landing: str | None = typer.Option(None, "--landing", help="Land at x,y (board frame)."),
+    dry_run: bool = typer.Option(
+        False, "--dry-run", help="Run every check and print the plan without arming."
+    ),
+    vehicle: str = typer.Option("auto", "--vehicle", help="sim://: auto, sim or kinematic."),
+    start: str | None = typer.Option(None, "--start", help="sim://: start at x,y (board frame)."),
+    seed: int = typer.Option(0, "--seed", help="sim://: random seed."),
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+) -> None:
+    """Fly a trajectory on a Crazyflie (or a virtual one) safely; writes OUT/log.csv."""
+    from magnasketch.errors import UserError
+    from magnasketch.flight.run import fly, live_checks, make_backend, plan_flight
+    from magnasketch.trajectory import read_trajectory
+
+    if controller is not None and controller not in ("pid", "mellinger"):
+        raise UserError(f"--controller {controller!r}: use pid or mellinger")
+    cfg, pose = _flight_config(preset, config, controller, board, _xy(landing, "--landing"))
+    traj = read_trajectory(trajectory)
+    plan = plan_flight(traj, cfg, pose)
+    typer.echo(f"plan for {trajectory} on {uri} (controller {cfg.flight.controller}):")
+    for line in plan.lines():
+        typer.echo(f"  {line}")
+    backend = make_backend(uri, cfg, pose, vehicle=vehicle, seed=seed,
+                           start_xy=_xy(start, "--start") or (0.0, 0.0))  # fmt: skip
+    if dry_run:
+        for line in live_checks(backend, cfg):
+            typer.echo(f"  {line}")
+        typer.echo("dry run: all checks passed, nothing was armed")
+        return
+    result = fly(traj, backend, cfg, out, on_event=lambda m: typer.echo(f"  {m}"))
+    if result.pacing:
+        typer.echo(result.pacing.line())
+    if result.skipped_setpoints:
+        typer.echo(f"{result.skipped_setpoints} setpoints skipped (the sender fell behind)")
+    if result.status == "landed":
+        typer.echo(f"flight completed and landed; log in {out / 'log.csv'}")
+        return
+    if result.status == "aborted":
+        typer.secho(f"flight aborted ({result.reason}); landed; log kept in {out / 'log.csv'}",
+                    fg="yellow", err=True)  # fmt: skip
+        raise typer.Exit(1)
+    typer.secho(
+        f"error: {result.reason}. The drone's watchdog levels it out and stops it; "
+        f"log kept in {out / 'log.csv'}",
+        fg="red",
+        err=True,
+    )
+    raise typer.Exit(3)
+
+
+@app.command("sim-server")
+def sim_server_cmd(
+    port: int = typer.Option(19850, "--port", help="UDP port (cflib scans 19850-19859)."),
+    host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on."),
+    board: str | None = BoardOpt,
+    vehicle: str = typer.Option("auto", "--vehicle", help="auto, sim or kinematic (test double)."),
+    controller: str = typer.Option("pid", "--controller", help="Initial onboard controller."),
+    start: str | None = typer.Option(None, "--start", help="Start at x,y (board frame)."),
+    out: Path | None = typer.Option(
+        None, "--out", "-o", help="Write ink.png, commands.jsonl here."
+    ),
+    drop: float = typer.Option(
+        0.0, "--drop", help="Fault: drop this fraction of streamed packets."
+    ),
+    delay_ms: float = typer.Option(0.0, "--delay-ms", help="Fault: latency added each way (ms)."),
+    duration: float = typer.Option(0.0, "--duration", help="Stop after this many s (0: Ctrl-C)."),
+    seed: int = typer.Option(0, "--seed", help="Random seed."),
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+) -> None:
+    """A virtual Crazyflie speaking CRTP over UDP: connect stock cflib to udp://HOST:PORT."""
+    import time
+
+    from magnasketch.crtp.server import VirtualCrazyflieServer
+    from magnasketch.errors import UserError
+    from magnasketch.flight.simbackend import make_vehicle
+
+    cfg, pose = _flight_config(preset, config, None, board, None)
+    if not 0.0 <= drop < 1.0:
+        raise UserError(f"--drop {drop}: give a fraction in [0, 1)")
+    v = make_vehicle(cfg, vehicle, seed=seed, controller=controller, noise=cfg.sim.noise,
+                     start_xy=_xy(start, "--start") or (0.0, 0.0))  # fmt: skip
+    try:
+        srv = VirtualCrazyflieServer(v, host=host, port=port, board=pose, drop=drop,
+                                     delay_s=delay_ms / 1000, seed=seed, out_dir=out)  # fmt: skip
+    except OSError as e:
+        raise UserError(
+            f"cannot listen on {host}:{port}: {e.strerror}; try another --port"
+        ) from None
+    srv.start()
+    typer.echo(f"virtual Crazyflie ({type(v).__name__}) listening on {srv.uri}", err=True)
+    try:
+        t_end = time.monotonic() + duration if duration > 0 else float("inf")
+        while time.monotonic() < t_end:
+            time.sleep(0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        srv.stop()
+        bad = srv.record.motors_off_in_air()
+        typer.echo(
+            f"served {srv.packets_in} packets in, {srv.packets_out} out; "
+            f"motors-off commands while airborne: {len(bad)}",
+            err=True,
+        )
+
+
+@app.command("calibrate-board")
+def calibrate_board_cmd(
+    uri: str = typer.Option(..., "--uri", help="The drone, e.g. radio://0/80/2M/E7E7E7E7E7."),
+    out: Path = typer.Option(Path("board.toml"), "--out", "-o", help="TOML to write."),
+    samples_s: float = typer.Option(1.0, "--average-s", help="Average the estimate this long."),
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+) -> None:
+    """Measure the board pose by carrying the drone (level, stylus on the board) to its corners."""
+    from magnasketch.flight.calibrate import calibrate_board
+
+    cfg = get_config(preset, config)
+    calibrate_board(uri, cfg, out, samples_s=samples_s, prompt=typer.prompt, echo=typer.echo)

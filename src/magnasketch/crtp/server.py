@@ -126,9 +126,10 @@ class VirtualCrazyflieServer:
         if self.out_dir is None:
             return
         self.out_dir.mkdir(parents=True, exist_ok=True)
+        from magnasketch.flight.run import render_ink
+
         with self._lock:
-            if hasattr(self.vehicle, "render_png"):
-                self.vehicle.render_png(self.out_dir / "ink.png")
+            render_ink(self.vehicle, self.out_dir / "ink.png")
         self.record.save(self.out_dir / "commands.jsonl")
 
     def wait_for(self, predicate, timeout_s: float) -> bool:  # noqa: ANN001
@@ -143,8 +144,8 @@ class VirtualCrazyflieServer:
     # ----- state -----
     def airborne(self) -> bool:
         """True when the vehicle is off the ground (true height 2 cm above where it started)."""
-        status = getattr(self.vehicle, "status", None)
-        if status in ("crashed", "landed"):
+        status = str(getattr(self.vehicle, "status", ""))
+        if status.startswith(("crashed", "landed")):
             return False
         return float(self.vehicle.true_state()[2]) > self.ground_z + 0.02
 

@@ -53,6 +53,9 @@ class KinematicStandIn:
         drain_Vps: float = 0.002,
         bandwidth_hz: float = 3.0,
     ) -> None:
+        board = getattr(cfg, "board", None)
+        self._board_wh = (board.width_m, board.height_m) if board else (0.4, 0.3)
+        self._px_m = float(getattr(getattr(cfg, "sim", None), "ink_resolution_m", 0.0005))
         self.t = 0.0
         self.pos = np.array([start_xy[0], start_xy[1], 0.0])
         self.vel = np.zeros(3)
@@ -282,14 +285,13 @@ class KinematicStandIn:
         """The inked polylines (board frame, m)."""
         return [np.asarray(s) for s in self._ink if len(s) > 1]
 
-    def render_png(
-        self, path: str | Path, width_m: float = 0.4, height_m: float = 0.3, px_m: float = 0.0005
-    ) -> None:
+    def render_png(self, path: str | Path) -> None:
         """Write the ink on the board as a PNG (black on white, board centred, y up)."""
         from PIL import Image, ImageDraw
 
         from magnasketch.fileio import atomic_path
 
+        (width_m, height_m), px_m = self._board_wh, self._px_m
         wpx, hpx = int(round(width_m / px_m)), int(round(height_m / px_m))
         img = Image.new("L", (wpx, hpx), 255)
         d = ImageDraw.Draw(img)

@@ -1,0 +1,180 @@
+"""``magnasketch fly`` as a library call: pick a backend from a URI, fly, write the run folder.
+
+Run folder: ``log.csv`` (flushed as it is written), ``flight.json`` (how it ended, pacing, events),
+and, where they can be made, ``ink.png`` (virtual drone in-process) and ``metrics.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import threading
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from magnasketch.config import Config
+from magnasketch.errors import UserError
+from magnasketch.fileio import atomic_write_text
+from magnasketch.flight.backend import Backend
+from magnasketch.flight.board import BoardPose
+from magnasketch.flight.safety import FlightPlan, check_start, check_trajectory, estimator_settled
+from magnasketch.flight.sequence import FlightResult, FlightSequence
+from magnasketch.trajectory import Trajectory
+
+
+def make_backend(
+    uri: str,
+    cfg: Config,
+    board: BoardPose,
+    *,
+    vehicle: str = "auto",
+    seed: int = 0,
+    start_xy: tuple[float, float] = (0.0, 0.0),
+) -> Backend:
+    """``sim://`` (in-process virtual Crazyflie), else a cflib link (radio/usb/udp)."""
+    if uri.startswith("sim://"):
+        from magnasketch.flight.simbackend import SimBackend, make_vehicle
+
+        v = make_vehicle(cfg, vehicle, seed=seed, controller=cfg.flight.controller,
+                         noise=cfg.sim.noise, start_xy=start_xy)  # fmt: skip
+        return SimBackend(v, board)
+    from magnasketch.flight.crazyflie import CflibBackend
+
+    return CflibBackend(uri, cfg, board)
+
+
+def live_checks(backend: Backend, cfg: Config, timeout_s: float | None = None) -> list[str]:
+    """Connect, reset the estimator, check battery and start position; nothing that arms."""
+    backend.connect()
+    try:
+        backend.set_param("kalman.resetEstimation", 1)
+        backend.set_param("kalman.resetEstimation", 0)
+        hist: list[tuple[float, float, float]] = []
+        t_end = backend.clock() + (timeout_s or cfg.flight.estimator_timeout_s)
+        tel = None
+        while backend.clock() < t_end:
+            backend.sleep_until(backend.clock() + 0.01)
+            tel = backend.telemetry()
+            if tel is not None and np.all(np.isfinite(tel.var)):
+                hist.append(tuple(float(v) for v in tel.var))  # type: ignore[arg-type]
+                if estimator_settled(hist, cfg):
+                    break
+        if tel is None:
+            raise UserError("no telemetry from the drone: check the link")
+        if not estimator_settled(hist, cfg):
+            raise UserError("position estimator not converged: check the positioning system")
+        start_w = backend.board.pos_to_world(tel.pos)
+        check_start(start_w, tel.vbat, cfg)
+        return [
+            f"battery {tel.vbat:.2f} V, estimator converged",
+            "drone at ({:+.3f}, {:+.3f}, {:+.3f}) m (world)".format(*start_w),
+        ]
+    finally:
+        backend.close()
+
+
+def plan_flight(traj: Trajectory, cfg: Config, board: BoardPose) -> FlightPlan:
+    """The static checks and plan (no drone needed)."""
+    return check_trajectory(traj, cfg, board)
+
+
+def fly(
+    traj: Trajectory,
+    backend: Backend,
+    cfg: Config,
+    out_dir: str | Path,
+    *,
+    controller: str | None = None,
+    on_event: Callable[[str], None] | None = None,
+    strokes: list[np.ndarray] | None = None,
+) -> FlightResult:
+    """Fly ``traj`` and write the run folder. Ctrl-C (SIGINT) makes the drone lift off and land."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    seq = FlightSequence(backend, traj, cfg, out / "log.csv", controller=controller,
+                         on_event=on_event)  # fmt: skip
+    old = None
+    if threading.current_thread() is threading.main_thread():
+
+        def on_sigint(signum: int, frame: Any) -> None:
+            seq.request_abort("interrupted (Ctrl-C)")
+
+        old = signal.signal(signal.SIGINT, on_sigint)
+    try:
+        result = seq.run()
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+        _write_summary(out, seq.result)
+    vehicle = getattr(backend, "vehicle", None)
+    if vehicle is not None:
+        render_ink(vehicle, out / "ink.png")
+    write_metrics(out, traj, strokes)
+    return result
+
+
+def render_ink(vehicle: Any, path: Path) -> bool:
+    """Write a virtual drone's ink image (VirtualCrazyflie: ``board.render_png``)."""
+    for obj in (vehicle, getattr(vehicle, "board", None)):
+        if obj is not None and hasattr(obj, "render_png"):
+            obj.render_png(path)
+            return True
+    return False
+
+
+def _write_summary(out: Path, r: FlightResult) -> None:
+    d = {
+        "status": r.status,
+        "reason": r.reason,
+        "rows": r.rows,
+        "skipped_setpoints": r.skipped_setpoints,
+        "pacing": asdict(r.pacing) if r.pacing else None,
+        "plan": asdict(r.plan) if r.plan else None,
+        "events": [{"t_s": round(t, 3), "event": e} for t, e in r.events],
+    }
+    atomic_write_text(out / "flight.json", json.dumps(d, indent=2, default=_json_default) + "\n")
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    if isinstance(o, np.generic):
+        return o.item()
+    return str(o)
+
+
+def write_metrics(out: Path, traj: Trajectory, strokes: list[np.ndarray] | None) -> bool:
+    """metrics.json from the log, if the metrics module is available; returns whether written."""
+    try:
+        from magnasketch.results.metrics import compute_metrics
+    except ImportError:
+        return False
+    from magnasketch.flightlog import read_flight_log
+
+    log = read_flight_log(out / "log.csv")
+    if strokes is None:
+        pen = traj.pos[:, 2] <= 0.002
+        strokes = _pen_down_runs(traj.pos, pen)
+    try:
+        m = compute_metrics(log, strokes)
+    except Exception as e:  # noqa: BLE001 - metrics must not hide a flight's outcome
+        m = {"error": f"metrics failed: {e}"}
+    atomic_write_text(out / "metrics.json", json.dumps(m, indent=2, default=_json_default) + "\n")
+    return True
+
+
+def _pen_down_runs(pos: np.ndarray, pen: np.ndarray) -> list[np.ndarray]:
+    runs, start = [], None
+    for i, p in enumerate([*pen, False]):
+        if p and start is None:
+            start = i
+        elif not p and start is not None:
+            if i - start > 1:
+                runs.append(pos[start:i, :2].copy())
+            start = None
+    return runs
