@@ -136,3 +136,33 @@ def test_paper_profiles_are_faster_but_break_the_acceleration_limit(tmp_path: Pa
     write_reference(ref, tmp_path / "fd.csv")
     back = read_reference(tmp_path / "fd.csv")
     assert strokes_in_order(back, d, P.speed_mps * back.dt)
+
+
+def test_smoothing_bounds_jerk_and_keeps_limits() -> None:
+    d = sample_drawing()
+    w = 0.1
+    sharp = plan(d, CFG)
+    smooth = plan(d, CFG, smoothing_s=w)
+    ref = smooth.reference
+    taps = round(w / ref.dt) // 2 * 2 + 1
+    jerk = np.linalg.norm(np.diff(ref.acc, axis=0), axis=1) / ref.dt
+    jerk_sharp = np.linalg.norm(np.diff(sharp.reference.acc, axis=0), axis=1) / ref.dt
+    assert jerk.max() <= 2 * P.accel_mps2 / (taps * ref.dt) * (1 + 1e-6)
+    assert jerk_sharp.max() > 5 * jerk.max()  # the unsmoothed profile steps its acceleration
+    assert np.linalg.norm(ref.acc, axis=1).max() <= P.accel_mps2 * (1 + 1e-6)
+    assert np.linalg.norm(ref.vel[ref.pen > 0.5], axis=1).max() <= P.speed_mps * (1 + 1e-6)
+    fd_v = np.diff(ref.pos, axis=0) / ref.dt
+    assert np.abs(fd_v - 0.5 * (ref.vel[1:] + ref.vel[:-1])).max() < P.accel_mps2 * ref.dt
+    assert np.abs(ref.pos - sharp.reference.pos).max() < 0.002  # corners cut by < 2 mm
+    assert smooth.summary.duration_s == pytest.approx(sharp.summary.duration_s)
+
+
+def test_noise_points_do_not_stall_a_stroke() -> None:
+    line = np.array([[-0.1, 0.0], [0.0, 0.0], [0.00002, 0.00003], [0.00004, 0.0], [0.1, 0.0]])
+    clean = np.array([[-0.1, 0.0], [0.1, 0.0]])
+    noisy_t = plan(Drawing(strokes=(line,)), CFG).summary.pen_down_s
+    clean_t = plan(Drawing(strokes=(clean,)), CFG).summary.pen_down_s
+    assert noisy_t == pytest.approx(clean_t, abs=0.02)
+    # without the filter the 30 um zig-zag is a pair of cusps: two extra full stops
+    stalled = plan(Drawing(strokes=(line,)), CFG, min_segment_m=1e-7).summary.pen_down_s
+    assert stalled > clean_t + 0.1

@@ -29,6 +29,9 @@ def plan_cmd(
         None, "--profile", help="trapezoid (default), finite-difference or inverse-curvature."
     ),
     dt: float | None = typer.Option(None, "--dt", help="Sample period (s), 0.001..0.1."),
+    smooth: float | None = typer.Option(
+        None, "--smooth", help="Moving-average window (s) that bounds jerk; 0 = off (default)."
+    ),
     plot: Path | None = _PlotOpt,
     fmt: str = typer.Option(
         "csv", "--format", help="csv (t,x,y,z,vx,...,pen) or paper (x,y,z,u,v,w,phi,...,r)."
@@ -65,7 +68,13 @@ def plan_cmd(
     if fmt not in ("csv", "paper"):
         raise UserError(f"--format must be 'csv' or 'paper', got {fmt!r}")
     cfg = get_config(preset, config)
-    overrides = {"speed_mps": speed, "accel_mps2": accel, "dt_s": dt, "profile": profile}
+    overrides = {
+        "speed_mps": speed,
+        "accel_mps2": accel,
+        "dt_s": dt,
+        "profile": profile,
+        "smoothing_s": smooth,
+    }
     settings = planning_settings(cfg, **overrides)
     if is_reference_csv(source) and not retime:
         ref = read_reference(source, dt=settings.dt_s)
@@ -84,7 +93,9 @@ def plan_cmd(
         if is_reference_csv(source):
             drawing = strokes_from_reference(read_reference(source, dt=settings.dt_s))
         else:
-            drawing = load_drawing_input(source, cfg)
+            drawing, notes = load_drawing_input(source, cfg)
+            for note in notes:
+                typer.secho(f"note: {note}", fg="yellow", err=True)
         result = plan(drawing, cfg, check_board=board_check, **overrides)
         ref, summary = result.reference, result.summary
         title = f"{Path(source).name}: {result.profile}"

@@ -31,6 +31,15 @@ class PlanningConfig:
     cusp_angle_deg: float = fld(
         150.0, "deg", "direction changes sharper than this stop fully at the vertex"
     )
+    min_segment_m: float = fld(
+        0.0001, "m", "stroke points closer than this to the previous one are dropped (noise)"
+    )
+    smoothing_s: float = fld(
+        0.0,
+        "s",
+        "moving-average window over the sampled reference (0 = off): bounds jerk by "
+        "2*accel/window and keeps the speed and acceleration limits",
+    )
     grid_step_m: float = fld(0.0005, "m", "arc-length step of the speed-profile grid")
     transit_speed_mps: float = fld(0.15, "m/s", "pen-up travel speed at lift height")
     lift_speed_mps: float = fld(0.05, "m/s", "vertical speed of lifts and touch-downs")

@@ -69,6 +69,8 @@ def check_settings(p: PlanningConfig) -> None:
         "dwell_s": p.dwell_s,
         "hold_s": p.hold_s,
         "junction_deviation_m": p.junction_deviation_m,
+        "min_segment_m": p.min_segment_m,
+        "smoothing_s": p.smoothing_s,
     }
     for name, v in non_negative.items():
         if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):

@@ -29,25 +29,17 @@ def is_reference_csv(spec: str) -> bool:
     return "t" in header or any(c in header for c in PAPER_HEADER[3:])
 
 
-def load_drawing_input(spec: str, cfg: Config) -> Drawing:
-    """Strokes from anything the drawing stage accepts (strokes.svg, SVG, image, text, shape)."""
+def load_drawing_input(spec: str, cfg: Config) -> tuple[Drawing, list[str]]:
+    """Strokes from anything the drawing stage accepts (strokes.svg, SVG, image, text, shape),
+    with the drawing stage's notes for the user (scaled to fit, skipped glyphs, ...)."""
     try:
-        from magnasketch.drawing import load_drawing  # type: ignore[attr-defined]
+        from magnasketch.drawing import load_drawing_notes  # type: ignore[attr-defined]
     except ImportError:
-        load_drawing = None
-    if load_drawing is None:
-        if spec.lower().endswith(".svg"):
-            try:
-                from magnasketch.drawing import read_strokes_svg  # type: ignore[attr-defined]
-            except ImportError:
-                read_strokes_svg = None
-            if read_strokes_svg is not None:
-                return read_strokes_svg(spec)
         raise UserError(
-            f"cannot read {spec!r}: this installation has no drawing stage yet; "
+            f"cannot read {spec!r}: this installation has no drawing stage; "
             "give a reference CSV (t,x,y,z,... or the paper's x,y,z,u,v,w,...)"
-        )
-    return load_drawing(spec, cfg)
+        ) from None
+    return load_drawing_notes(spec, cfg)
 
 
 def strokes_from_reference(ref: Reference) -> Drawing:

@@ -85,7 +85,8 @@ def line_path(a: np.ndarray, b: np.ndarray) -> Path:
 
 
 def clean_polyline(points: np.ndarray, min_step_m: float = _MIN_LEN_M) -> np.ndarray:
-    """Drop consecutive points closer than ``min_step_m`` (the first and last are kept)."""
+    """Drop points closer than ``min_step_m`` to the previous kept one; the first and last points
+    are kept exactly (the last replaces the last kept point if the two are too close)."""
     p = np.asarray(points, dtype=float)
     if len(p) < 2:
         return p
@@ -93,8 +94,11 @@ def clean_polyline(points: np.ndarray, min_step_m: float = _MIN_LEN_M) -> np.nda
     for i in range(1, len(p)):
         if np.linalg.norm(p[i] - p[keep[-1]]) > min_step_m:
             keep.append(i)
-    if len(keep) == 1:
-        return p[:1]
+    if keep[-1] != len(p) - 1:
+        if len(keep) > 1:
+            keep[-1] = len(p) - 1
+        elif np.linalg.norm(p[-1] - p[0]) > _MIN_LEN_M:
+            keep.append(len(p) - 1)
     return p[keep]
 
 

@@ -68,10 +68,12 @@ def plan(
     strokes = check_drawing(drawing, cfg, check_board=check_board)
     segments = _segments(strokes, p, name)
     smp = sample_chain(segments, p.dt_s)
+    pos, vel, acc = smp.pos, smp.vel, smp.acc
+    taps = int(round(p.smoothing_s / p.dt_s)) // 2 * 2 + 1
+    if taps > 1:
+        pos, vel, acc = (moving_average(x, taps) for x in (pos, vel, acc))
     n = len(smp.t)
-    ref = Reference(
-        t=smp.t, pos=smp.pos, vel=smp.vel, acc=smp.acc, yaw=np.zeros(n), pen=smp.pen.astype(float)
-    )
+    ref = Reference(t=smp.t, pos=pos, vel=vel, acc=acc, yaw=np.zeros(n), pen=smp.pen.astype(float))
     return Plan(reference=ref, summary=summarize(ref), settings=p, profile=name, spans=smp.spans)
 
 
@@ -80,6 +82,16 @@ def plan_reference(
 ) -> Reference:
     """The timed reference for ``drawing`` (see :func:`plan`)."""
     return plan(drawing, cfg, profile, **overrides).reference
+
+
+def moving_average(x: np.ndarray, taps: int) -> np.ndarray:
+    """Centred moving average over ``taps`` (odd) rows, holding the first and last rows beyond the
+    ends. Averages of vectors never exceed the largest of them, so speed and acceleration limits
+    survive, and the acceleration changes by at most 2 a_max / taps per sample."""
+    half = taps // 2
+    padded = np.concatenate([np.repeat(x[:1], half, 0), x, np.repeat(x[-1:], half, 0)])
+    c = np.cumsum(np.concatenate([np.zeros((1, x.shape[1])), padded]), axis=0)
+    return (c[taps:] - c[:-taps]) / taps
 
 
 def _segments(strokes: list[np.ndarray], p: PlanningConfig, profile: str) -> list[Segment]:
@@ -114,7 +126,7 @@ def _segments(strokes: list[np.ndarray], p: PlanningConfig, profile: str) -> lis
 
 
 def _stroke_segments(pts: np.ndarray, p: PlanningConfig, profile: str, index: int) -> list[Segment]:
-    pts = clean_polyline(pts)
+    pts = clean_polyline(pts, p.min_segment_m)
     if len(pts) < 2:
         return []
     if profile == "finite-difference":
