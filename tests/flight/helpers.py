@@ -26,3 +26,21 @@ def with_pos(traj: Trajectory, pos: np.ndarray) -> Trajectory:
     x = traj.x.copy()
     x[:, 0:3] = pos
     return Trajectory(t=traj.t, x=x, acc=traj.acc, u=traj.u)
+
+
+def fast_config(**flight: object):  # noqa: ANN201
+    """The default configuration with short high-level phases, for tests that fly in real time."""
+    from magnasketch.config import load_config
+
+    base = {
+        "takeoff_height_m": 0.12,
+        "settle_s": 0.15,
+        "hold_s": 0.3,
+        "goto_speed_mps": 0.4,
+        "descend_speed_mps": 0.1,
+        "approach_height_m": 0.03,
+        "land_speed_mps": 0.4,
+        "lift_height_m": 0.04,
+    }
+    base.update(flight)
+    return load_config(overrides={"flight": base})

@@ -1,0 +1,72 @@
+"""Board pose: frame conversions are inverse of each other and agree with rotation matrices."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from magnasketch.errors import UserError
+from magnasketch.flight.board import BoardPose, fit_board_pose, parse_board
+
+
+def _rotmat_xyzw(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def test_conversions_round_trip_and_match_rotation() -> None:
+    pose = BoardPose((0.3, -0.15, -0.208), math.radians(35))
+    rng = np.random.default_rng(1)
+    p = rng.normal(size=(20, 3))
+    np.testing.assert_allclose(pose.pos_to_board(pose.pos_to_world(p)), p, atol=1e-12)
+    np.testing.assert_allclose(pose.vec_to_board(pose.vec_to_world(p)), p, atol=1e-12)
+    # a board point on the board's x axis lies along the yawed world direction
+    w = pose.pos_to_world(np.array([1.0, 0.0, 0.0]))
+    np.testing.assert_allclose(
+        w - pose.origin_m, [math.cos(0.6109), math.sin(0.6109), 0], atol=1e-4
+    )
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    qw = pose.quat_to_world(q)
+    # body->world = yaw rotation @ body->board
+    np.testing.assert_allclose(_rotmat_xyzw(qw), pose._rot @ _rotmat_xyzw(q), atol=1e-12)
+    np.testing.assert_allclose(pose.quat_to_board(qw), q, atol=1e-12)
+    assert pose.yaw_to_board(pose.yaw_to_world(0.2)) == pytest.approx(0.2)
+
+
+def test_parse_board() -> None:
+    p = parse_board("0.3,-0.15,0.1,90")
+    assert p.origin_m == (0.3, -0.15, 0.1) and p.yaw_rad == pytest.approx(math.pi / 2)
+    assert parse_board("1,2,3").yaw_rad == 0.0
+    for bad in ("1,2", "a,b,c", "1,2,3,4,5", "1,nan,0"):
+        with pytest.raises(UserError, match="--board"):
+            parse_board(bad)
+
+
+def test_fit_board_pose_recovers_pose_from_noisy_corners() -> None:
+    true = BoardPose((0.52, -0.31, 0.204), math.radians(-12))
+    w, h = 0.4, 0.3
+    nominal = np.array(
+        [[-w / 2, -h / 2, 0], [w / 2, -h / 2, 0], [w / 2, h / 2, 0], [-w / 2, h / 2, 0]]
+    )
+    rng = np.random.default_rng(0)
+    corners = true.pos_to_world(nominal) + rng.normal(0, 0.001, (4, 3))
+    pose, res = fit_board_pose(corners, w, h)
+    np.testing.assert_allclose(pose.origin_m, true.origin_m, atol=0.002)
+    assert pose.yaw_rad == pytest.approx(true.yaw_rad, abs=math.radians(0.8))
+    assert res < 0.003
+
+
+def test_fit_board_pose_refuses_collapsed_corners() -> None:
+    with pytest.raises(UserError, match="too close"):
+        fit_board_pose(np.zeros((4, 3)) + [0.1, 0.2, 0.0], 0.4, 0.3)
+    with pytest.raises(UserError, match="four"):
+        fit_board_pose(np.zeros((3, 3)), 0.4, 0.3)

@@ -1,0 +1,169 @@
+"""The flight sequence in-process (simulated time): phases, handover, faults, log kept."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import fast_config, figure8
+
+from magnasketch.config import load_config
+from magnasketch.errors import UserError
+from magnasketch.flight.sequence import FlightSequence
+from magnasketch.flight.simbackend import SimBackend
+from magnasketch.flight.standin import KinematicStandIn
+from magnasketch.flightlog import MODES, read_flight_log
+
+
+class Spy(SimBackend):
+    """SimBackend recording every command; ``at_setpoint(n, fn)`` runs fn at the n-th setpoint."""
+
+    def __init__(self, vehicle, **kw) -> None:  # noqa: ANN001
+        super().__init__(vehicle, **kw)
+        self.calls: list[tuple[str, float]] = []
+        self.n_sp = 0
+        self.hooks: dict[int, object] = {}
+
+    def _rec(self, name: str) -> None:
+        self.calls.append((name, float(self.vehicle.true_state()[2])))
+
+    def send_full_state(self, *a) -> None:  # noqa: ANN002
+        self.n_sp += 1
+        if self.n_sp in self.hooks:
+            self.hooks[self.n_sp]()  # type: ignore[operator]
+        self._rec("full_state")
+        super().send_full_state(*a)
+
+    def notify_setpoint_stop(self, ms: int) -> None:
+        self._rec("notify")
+        super().notify_setpoint_stop(ms)
+
+    def hl_takeoff(self, z: float, d: float) -> None:
+        self._rec("takeoff")
+        super().hl_takeoff(z, d)
+
+    def hl_land(self, z: float, d: float) -> None:
+        self._rec("land")
+        super().hl_land(z, d)
+
+    def hl_go_to(self, p, yaw: float, d: float) -> None:  # noqa: ANN001
+        self._rec("go_to")
+        super().hl_go_to(p, yaw, d)
+
+    def hl_stop(self) -> None:
+        self._rec("stop")
+        super().hl_stop()
+
+    def kinds(self) -> list[str]:
+        out: list[str] = []
+        for k, _ in self.calls:
+            if not out or out[-1] != k:
+                out.append(k)
+        return out
+
+
+def _fly(tmp_path, vehicle=None, traj=None, cfg=None, hooks=None):  # noqa: ANN001, ANN202
+    cfg = cfg or load_config()
+    v = vehicle or KinematicStandIn(cfg, start_xy=(-0.1, -0.05))
+    spy = Spy(v)
+    spy.hooks = hooks or {}
+    seq = FlightSequence(spy, traj or figure8(), cfg, tmp_path / "log.csv")
+    return seq, spy, v
+
+
+def _modes(log) -> list[str]:  # noqa: ANN001
+    out: list[str] = []
+    for m in log.col("mode").astype(int):
+        if not out or out[-1] != MODES[m]:
+            out.append(MODES[m])
+    return out
+
+
+def test_completed_flight_phases_and_handover(tmp_path) -> None:  # noqa: ANN001
+    seq, spy, v = _fly(tmp_path)
+    r = seq.run()
+    assert r.status == "landed" and not v.crashed
+    log = read_flight_log(tmp_path / "log.csv")
+    assert _modes(log) == ["idle", "takeoff", "goto", "descend", "hold", "draw", "lift", "goto",
+                           "land", "landed"]  # fmt: skip
+    assert int(np.sum(log.col("mode") == MODES.index("draw"))) == len(figure8())
+    # after the stream: the high-level go_to first, then notify-stop; stop only on the ground
+    assert spy.kinds() == ["takeoff", "go_to", "full_state", "go_to", "notify", "go_to", "land",
+                           "stop"]  # fmt: skip
+    assert [z for k, z in spy.calls if k == "stop"][0] < 0.01
+    np.testing.assert_allclose(v.pos[:2], [-0.1, -0.05], atol=0.01)  # landed where it took off
+    assert r.pacing is not None and r.pacing.median_ms == pytest.approx(10.0, abs=0.01)
+
+
+def test_abort_request_during_drawing_lifts_and_lands(tmp_path) -> None:  # noqa: ANN001
+    seq, spy, v = _fly(tmp_path, hooks={})
+    spy.hooks[100] = lambda: seq.request_abort("interrupted (Ctrl-C)")
+    r = seq.run()
+    assert r.status == "aborted" and "Ctrl-C" in r.reason and not v.crashed
+    log = read_flight_log(tmp_path / "log.csv")
+    assert _modes(log)[-4:] == ["abort", "goto", "land", "landed"]
+    assert spy.n_sp == 100  # nothing streamed after the request
+    i = [k for k, _ in spy.calls].index("notify")
+    assert [k for k, _ in spy.calls][i - 1] == "go_to"
+    assert all(z < 0.01 for k, z in spy.calls if k == "stop")
+
+
+def test_exception_in_flight_lands_then_propagates(tmp_path) -> None:  # noqa: ANN001
+    def boom() -> None:
+        raise RuntimeError("sensor glitch")
+
+    seq, spy, v = _fly(tmp_path, hooks={150: boom})
+    with pytest.raises(RuntimeError, match="sensor glitch"):
+        seq.run()
+    assert not v.crashed and v.pos[2] < 0.01 and not v.motors_on
+    assert "land" in spy.kinds() and spy.kinds()[-1] == "stop"
+    log = read_flight_log(tmp_path / "log.csv")
+    assert _modes(log)[-4:] == ["abort", "goto", "land", "landed"]
+    assert np.sum(log.col("mode") == MODES.index("draw")) > 0  # the rows before the fault are kept
+
+
+def test_low_battery_in_flight_aborts(tmp_path) -> None:  # noqa: ANN001
+    cfg = load_config()
+    v = KinematicStandIn(cfg, vbat0_V=3.75, drain_Vps=0.02)  # under load it sags below 3.4 V
+    seq, spy, _ = _fly(tmp_path, vehicle=v, cfg=cfg)
+    r = seq.run()
+    assert r.status == "aborted" and "battery low" in r.reason and not v.crashed
+
+
+def test_refusals_before_take_off_send_nothing(tmp_path) -> None:  # noqa: ANN001
+    cfg = load_config()
+    v = KinematicStandIn(cfg, vbat0_V=3.3)
+    seq, spy, _ = _fly(tmp_path, vehicle=v, cfg=cfg)
+    with pytest.raises(UserError, match="battery"):
+        seq.run()
+    assert spy.calls == []
+
+    v = KinematicStandIn(cfg)
+    v.estimate = lambda: {**KinematicStandIn.estimate(v), "kalman.varPX": 0.5}  # never settles
+    cfg2 = load_config(overrides={"flight": {"estimator_timeout_s": 1.0}})
+    seq, spy, _ = _fly(tmp_path, vehicle=v, cfg=cfg2)
+    with pytest.raises(UserError, match="estimator not converged"):
+        seq.run()
+    assert spy.calls == []
+
+
+def test_log_is_on_disk_during_the_flight(tmp_path) -> None:  # noqa: ANN001
+    seen = []
+    seq, spy, v = _fly(tmp_path)
+    spy.hooks[300] = lambda: seen.append(len(read_flight_log(tmp_path / "log.csv").data))
+    seq.run()
+    assert seen and seen[0] > 300  # rows written before the fault point are readable
+
+
+def test_virtual_crazyflie_draws_the_figure8(tmp_path) -> None:  # noqa: ANN001
+    from magnasketch.sim.vehicle import VirtualCrazyflie
+
+    cfg = fast_config()
+    v = VirtualCrazyflie(cfg, seed=1, start_xy=(-0.1, -0.05))
+    seq, spy, _ = _fly(tmp_path, vehicle=v, cfg=cfg, traj=figure8(duration_s=4.0))
+    r = seq.run()
+    assert r.status == "landed" and not v.crashed, v.status
+    log = read_flight_log(tmp_path / "log.csv")
+    draw = log.col("mode") == MODES.index("draw")
+    assert log.col("ink")[draw].mean() > 0.5  # the stylus is on the board while drawing
+    err = np.abs(log.cols("true_x", "true_y")[draw] - log.cols("sp_x", "sp_y")[draw]).mean(0)
+    assert np.all(err < 0.06)  # the PID lags (cm), but tracks
