@@ -101,6 +101,10 @@ class DrawOptions:
             raise UserError(f"fit must be auto, contain, shrink or none, got {self.fit!r}")
         if self.text_mode not in ("hershey", "skeleton"):
             raise UserError(f"text mode must be hershey or skeleton, got {self.text_mode!r}")
+        if self.skeleton not in ("zhang", "lee"):
+            raise UserError(f"skeleton method must be zhang or lee, got {self.skeleton!r}")
+        if self.order not in ("2opt", "greedy", "none"):
+            raise UserError(f"stroke order must be 2opt, greedy or none, got {self.order!r}")
         if not self.curve_tolerance_m > 0:
             raise UserError("curve tolerance must be positive (m)")
         for name in ("merge_tolerance_m", "simplify_tolerance_m", "min_stroke_length_m"):
@@ -178,7 +182,9 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
     elif kind == "points":
         from magnasketch.drawing.points import point_list
 
-        pl = point_list(Path(arg), o.split_factor, o.close_factor, o.points_y_down)
+        pl = point_list(
+            Path(arg), o.split_factor, o.close_factor, o.points_y_down, o.max_abs_coordinate
+        )
         raw, y_down, mpu = pl.strokes, pl.y_down, pl.metres_per_unit
     else:
         text = str(arg)

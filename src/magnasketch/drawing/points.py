@@ -92,13 +92,20 @@ def split_points(pts: np.ndarray, split_factor: float, close_factor: float) -> l
     return out
 
 
-def point_list(path: Path, split_factor: float, close_factor: float, y_down: bool) -> PointList:
+def point_list(
+    path: Path, split_factor: float, close_factor: float, y_down: bool, max_abs: float = 1e9
+) -> PointList:
     """Read and split a point CSV (see module doc)."""
     from magnasketch.drawing.svg import PX_M
 
     if split_factor <= 1:
         raise UserError("points split factor must be above 1 (median spacings)")
     pts, metres = read_points_csv(path)
+    if np.abs(pts).max() > max_abs:
+        raise UserError(
+            f"{path} has coordinates beyond {max_abs:g} (e.g. {np.abs(pts).max():.3g}): "
+            "rescale the points to sensible units"
+        )
     if metres:
         y_down = False
     strokes = split_points(pts, split_factor, close_factor)
