@@ -61,7 +61,9 @@ def main() -> None:
     cfg = load_config(args.preset, args.config)
     print("parameters (sim section):")
     for sec, name, value, unit, _ in iter_fields(cfg):
-        if sec == "sim" and (name.startswith(("pid_", "thrust", "motor", "lighthouse", "seq", "hl"))):
+        if sec == "sim" and (
+            name.startswith(("pid_", "thrust", "motor", "lighthouse", "seq", "hl"))
+        ):
             print(f"  {sec}.{name} = {value} {unit}")
     print(f"  model: mass {cfg.model.mass_kg:.5f} kg, contact {cfg.model.contact}, "
           f"magnet {cfg.model.magnet_pull_N} N, mu {cfg.model.friction_mu}")  # fmt: skip

@@ -142,7 +142,7 @@ def fly_lowlevel(
     hover = np.array([x0[0], x0[1], sc.seq_takeoff_height_m])
     goto_s = max(float(np.linalg.norm(approach - hover)) / sc.seq_goto_speed_mps, 0.5)
     total = 0.2 + sc.seq_takeoff_duration_s + 2 * sc.seq_settle_s + goto_s + sc.seq_hold_s
-    total += len(traj) * 0.01 + sc.seq_land_duration_s + 0.8
+    total += len(traj) * (0.01 + sc.ll_loop_overhead_s) + sc.seq_land_duration_s + 0.8
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with FlightLogWriter(out / "log.csv") as w:
@@ -162,7 +162,9 @@ def fly_lowlevel(
 
 def _stream(run: _Runner, traj: Trajectory) -> bool:
     cf = run.cf
-    hold = int(round(cf.cfg.sim.seq_hold_s / 0.01))
+    period = 0.01 + cf.cfg.sim.ll_loop_overhead_s
+    hold = int(round(cf.cfg.sim.seq_hold_s / period))
+    debt = 0.0
     for k in range(-hold, len(traj)):
         i = max(k, 0)
         q = traj.quat[i]
@@ -171,7 +173,10 @@ def _stream(run: _Runner, traj: Trajectory) -> bool:
             traj.rates[i],
         )  # fmt: skip
         cf.setpoint_full_state(*sp)
-        cf.advance(0.01)
+        debt += period
+        n = int(round(debt / cf.h))
+        debt -= n * cf.h
+        cf.advance(n * cf.h)
         run.row("hold" if k < 0 else "draw", np.concatenate([sp[0], sp[1]]))
         if cf.crashed:
             return False
