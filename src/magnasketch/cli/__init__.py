@@ -10,6 +10,7 @@ import sys
 
 from magnasketch.cli import (  # noqa: F401  (imported for their command registrations)
     core_cmds,
+    draw_cmds,
     drawing_cmds,
     flight_cmds,
     planning_cmds,

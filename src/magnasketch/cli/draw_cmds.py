@@ -1,0 +1,123 @@
+"""The main job: draw (every stage in one command) and demo."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from magnasketch.cli.app import app
+from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "cat.svg"
+
+
+def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: str, seed: int,
+          horizon: int | None) -> None:  # fmt: skip
+    from magnasketch.pipeline import run_draw
+    from magnasketch.progress import stage
+
+    cfg = get_config(preset, config)
+    res = run_draw(
+        spec, out, cfg, uri=uri, seed=seed, horizon=horizon, say=typer.echo, progress=stage
+    )
+    m = res.metrics
+    if m:
+        typer.echo("")
+        _row(
+            "spatial error (ink to strokes)",
+            m,
+            "spatial_error_mean_m",
+            "mm",
+            1e3,
+            extra=("p95", "spatial_error_p95_m"),
+        )
+        te = m.get("temporal_error_mean_m")
+        if isinstance(te, dict):
+            typer.echo("  temporal error (estimate vs setpoint): " + ", ".join(
+                f"{k} {v * 1e3:.1f} mm" for k, v in te.items() if isinstance(v, int | float)))  # fmt: skip
+        _row("coverage of the strokes", m, "coverage", "%", 100)
+        _row("stray ink", m, "stray_ink_m", "mm", 1e3)
+        _row("flight time", m, "flight_s", "s", 1)
+    typer.echo(
+        f"\nfiles in {out}/: " + ", ".join(p.name for p in res.files.values() if p.is_file())
+    )
+    typer.echo(f"report: {(out / 'report.html').resolve()}")
+
+
+def _row(
+    label: str, m: dict, key: str, unit: str, scale: float, extra: tuple[str, str] | None = None
+) -> None:
+    v = m.get(key)
+    if not isinstance(v, int | float):
+        return
+    txt = f"  {label}: {v * scale:.2f} {unit}"
+    if extra and isinstance(m.get(extra[1]), int | float):
+        txt += f" (mean), {extra[0]} {m[extra[1]] * scale:.2f} {unit}"
+    typer.echo(txt)
+
+
+@app.command("draw")
+def draw(
+    input: str = typer.Argument(
+        ..., help="SVG, PNG/JPEG, x,y CSV, text:Hello or shape:figure8 (see 'strokes --help')."
+    ),
+    output: Path = typer.Option(
+        Path("out"), "--output", "-o", help="Folder for every file of the run."
+    ),
+    uri: str = typer.Option(
+        "sim://",
+        "--uri",
+        help="sim:// (built-in simulator) or a Crazyflie URI: radio://0/80/2M/E7E7E7E7E7, usb://0, udp://127.0.0.1:19850.",
+    ),
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+    seed: int = typer.Option(0, help="Simulator noise seed."),
+    horizon: int | None = typer.Option(None, "--horizon", "-N", help="MPC horizon (steps)."),
+) -> None:
+    """Draw INPUT: strokes -> timed reference -> MPC trajectory -> flight -> ink, metrics, report.
+
+    Writes strokes.svg, preview.png, reference.csv, trajectory.csv, log.csv, ink.png, metrics.json and
+    report.html into the output folder; unchanged stages are reused on a re-run."""
+    _draw(input, output, preset, config, uri, seed, horizon)
+
+
+@app.command("demo")
+def demo(
+    output: Path = typer.Option(
+        Path("out/demo"), "--output", "-o", help="Folder for the demo run."
+    ),
+) -> None:
+    """Draw the bundled cat on the built-in simulator and print where the report is."""
+    _draw(str(EXAMPLE), output, None, None, "sim://", 0, None)
+
+
+@app.command("compare")
+def compare(
+    input: str | None = typer.Argument(None, help="A drawing (any draw input); or use --drawings."),
+    output: Path = typer.Option(
+        Path("out/compare"), "--output", "-o", help="Folder for the results."
+    ),
+    drawings: str | None = typer.Option(
+        None, help="Comma-separated: figure8,circle,cloud,cat or inputs."
+    ),
+    seeds: int = typer.Option(3, help="Noise seeds per method."),
+    methods: str = typer.Option(
+        ",".join(("hl", "mpc-free", "mpc-magnet", "ours")), help="Methods to run."
+    ),
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+) -> None:
+    """The paper's experiment in the simulator: its HL baseline, its MPC without and with magnet
+    dynamics through the PID low-level commander, and our pipeline; same drawings and seeds."""
+    from magnasketch.compare import run_compare
+    from magnasketch.errors import UserError
+    from magnasketch.progress import stage
+
+    names = [d for d in (drawings.split(",") if drawings else []) if d] + ([input] if input else [])
+    if not names:
+        raise UserError("give a drawing or --drawings figure8,circle,cloud")
+    cfg = get_config(preset, config)
+    run_compare(names, output, cfg, seeds=seeds, methods=tuple(m for m in methods.split(",") if m),
+                say=typer.echo, progress=stage)  # fmt: skip
+    typer.echo((output / "comparison.md").read_text())

@@ -1,0 +1,252 @@
+"""``magnasketch compare``: the paper's experiment, side by side, in the simulator.
+
+Methods, each on the same drawing, the same noise seeds and the same low-level flight sequence:
+1. ``hl``: the paper's baseline, one high-level go_to per waypoint at 0.075 m/s;
+2. ``mpc-free``: the paper's MPC without magnet dynamics (preset paper-free), streamed to the PID;
+3. ``mpc-magnet``: the paper's MPC with its 2 N magnet model (preset paper), streamed to the PID;
+4. ``ours``: our default pipeline (the user's preset).
+The paper's methods use its timing (evenly spaced points, finite-difference profile); ours uses the
+planner's default. Results: comparison.csv (one row per drawing, method and seed), comparison.md
+(the paper's table and our spatial metrics), comparison.png (the ink of each method).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from magnasketch.config import Config, preset
+from magnasketch.errors import UserError
+from magnasketch.fileio import atomic_path, atomic_write_text
+
+EXAMPLES = Path(__file__).resolve().parent / "examples"
+DRAWINGS = {
+    "figure8": "shape:figure8",
+    "circle": "shape:circle",
+    "cloud": str(EXAMPLES / "cloud.csv"),
+    "cat": str(EXAMPLES / "cat.svg"),
+}
+METHODS = ("hl", "mpc-free", "mpc-magnet", "ours")
+PAPER_HORIZON = {"figure8": 75, "circle": 75}
+
+
+def drawing_spec(name: str) -> str:
+    """A drawing name of the paper's experiment (figure8, circle, cloud, cat) or any input spec."""
+    return DRAWINGS.get(name, name)
+
+
+def _paper_cfg(name: str, user: Config, drawing: str) -> Config:
+    base = preset(name)
+    horizon = PAPER_HORIZON.get(drawing, 20)
+    return dataclasses.replace(
+        base,
+        mpc=dataclasses.replace(base.mpc, horizon=horizon),
+        planning=dataclasses.replace(user.planning, profile="finite-difference"),
+        board=user.board,
+        drawing=user.drawing,
+        sim=user.sim,
+        flight=user.flight,
+    )
+
+
+def run_compare(
+    drawings: list[str],
+    out_dir: str | Path,
+    cfg: Config,
+    *,
+    seeds: int = 3,
+    methods: tuple[str, ...] = METHODS,
+    say: Callable[[str], None] = print,
+    progress: Callable[[str, int], Any] | None = None,
+) -> list[dict[str, Any]]:
+    """Run every method on every drawing for ``seeds`` seeds; write the comparison files."""
+    from magnasketch.drawing import load_drawing
+    from magnasketch.mpc.tracker import track
+    from magnasketch.planning.planner import plan
+    from magnasketch.sim.sequence import fly_hl_baseline, fly_lowlevel
+
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise UserError(f"unknown method(s) {', '.join(bad)}: choose from {', '.join(METHODS)}")
+    if seeds < 1:
+        raise UserError("--seeds must be at least 1")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, Any]] = []
+    inks: dict[tuple[str, str], Path] = {}
+    total = len(drawings) * len(methods) * seeds
+    done = 0
+    ctx = progress("comparing", total) if progress else None
+    advance = ctx.__enter__() if ctx else (lambda d, t: None)
+    try:
+        for dname in drawings:
+            drawing = load_drawing(drawing_spec(dname), cfg)
+            strokes = list(drawing.strokes)
+            for method in methods:
+                mcfg = (
+                    cfg
+                    if method == "ours"
+                    else _paper_cfg("paper" if method == "mpc-magnet" else "paper-free", cfg, dname)
+                )
+                ref = plan(drawing, mcfg).reference
+                traj = None
+                if method != "hl":
+                    traj, _ = track(ref, mcfg)
+                for seed in range(seeds):
+                    run_dir = out / "runs" / dname / method / f"seed{seed}"
+                    if method == "hl":
+                        res = fly_hl_baseline(cfg, ref, run_dir, seed=seed, strokes=strokes)
+                    else:
+                        res = fly_lowlevel(cfg, traj, run_dir, seed=seed, strokes=strokes,
+                                           controller=cfg.sim.controller)  # fmt: skip
+                    m = res.metrics
+                    rows.append(_row(dname, method, seed, m, ref))
+                    inks.setdefault((dname, method), res.ink_path)
+                    done += 1
+                    advance(done, total)
+    finally:
+        if ctx:
+            ctx.__exit__(None, None, None)
+    _write_outputs(out, rows, inks, drawings, methods)
+    say(f"wrote {out / 'comparison.md'}, {out / 'comparison.csv'}, {out / 'comparison.png'}")
+    return rows
+
+
+def _row(drawing: str, method: str, seed: int, m: dict[str, Any], ref: Any) -> dict[str, Any]:
+    te = m.get("temporal_error_mean_m") or {}
+    pen = np.asarray(ref.pen) > 0.5
+    return {
+        "drawing": drawing,
+        "method": method,
+        "seed": seed,
+        "status": m.get("status", ""),
+        "x_cm": 100 * float(te.get("x", math.nan)),
+        "y_cm": 100 * float(te.get("y", math.nan)),
+        "z_cm": 100 * float(te.get("z", math.nan)),
+        "spatial_mean_mm": 1000 * float(m.get("spatial_error_mean_m", math.nan)),
+        "spatial_p95_mm": 1000 * float(m.get("spatial_error_p95_m", math.nan)),
+        "coverage_pct": 100 * float(m.get("coverage", math.nan)),
+        "stray_ink_mm": 1000 * float(m.get("stray_ink_m", math.nan)),
+        "drawing_s": float(pen.sum()) * float(ref.dt) if pen.any() else float(ref.t[-1]),
+    }
+
+
+NUMERIC = (
+    "x_cm",
+    "y_cm",
+    "z_cm",
+    "spatial_mean_mm",
+    "spatial_p95_mm",
+    "coverage_pct",
+    "stray_ink_mm",
+    "drawing_s",
+)
+
+
+def summarize(rows: list[dict[str, Any]], methods: tuple[str, ...]) -> list[dict[str, Any]]:
+    """Per method: mean and SD across drawings of the per-drawing means over seeds."""
+    out = []
+    for method in methods:
+        mrows = [r for r in rows if r["method"] == method]
+        per_drawing: dict[str, list[dict[str, Any]]] = {}
+        for r in mrows:
+            per_drawing.setdefault(r["drawing"], []).append(r)
+        entry: dict[str, Any] = {"method": method, "drawings": len(per_drawing)}
+        for key in NUMERIC:
+            means = np.array([np.nanmean([r[key] for r in rs]) for rs in per_drawing.values()])
+            entry[key] = float(np.mean(means)) if len(means) else math.nan
+            entry[key + "_sd"] = float(np.std(means, ddof=1)) if len(means) > 1 else 0.0
+        out.append(entry)
+    return out
+
+
+def _write_outputs(out: Path, rows, inks, drawings, methods) -> None:  # type: ignore[no-untyped-def]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0].keys()))
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.5g}" if isinstance(v, float) else v) for k, v in r.items()})
+    atomic_write_text(out / "comparison.csv", buf.getvalue())
+    summ = summarize(rows, methods)
+    lines = [
+        f"# Magnasketch comparison: {', '.join(drawings)} ({len(rows) // max(len(drawings) * len(methods), 1)} seeds)",
+        "",
+        "Mean absolute temporal error (estimate - commanded position at each setpoint), cm, mean +- SD",
+        "across drawings, as in the paper's table:",
+        "",
+        "| Method | X +- SD (cm) | Y +- SD (cm) | Z +- SD (cm) |",
+        "|---|---|---|---|",
+    ]
+    for s in summ:
+        lines.append(
+            f"| {s['method']} | "
+            + " | ".join(f"{s[k]:.2f} +- {s[k + '_sd']:.2f}" for k in ("x_cm", "y_cm", "z_cm"))
+            + " |"
+        )
+    lines += [
+        "",
+        "Spatial metrics (ink against the intended strokes):",
+        "",
+        "| Method | mean (mm) | p95 (mm) | coverage (%) | stray ink (mm) | drawing time (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for s in summ:
+        lines.append(
+            f"| {s['method']} | "
+            + " | ".join(
+                f"{s[k]:.2f}"
+                for k in (
+                    "spatial_mean_mm",
+                    "spatial_p95_mm",
+                    "coverage_pct",
+                    "stray_ink_mm",
+                    "drawing_s",
+                )
+            )
+            + " |"
+        )
+    atomic_write_text(out / "comparison.md", "\n".join(lines) + "\n")
+    atomic_write_text(out / "comparison.json", json.dumps(summ, indent=1))
+    _ink_figure(out / "comparison.png", inks, drawings, methods)
+
+
+def _ink_figure(path: Path, inks, drawings, methods) -> None:  # type: ignore[no-untyped-def]
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    fig, axes = plt.subplots(
+        len(drawings),
+        len(methods),
+        figsize=(3.2 * len(methods), 2.6 * len(drawings)),
+        squeeze=False,
+    )
+    for i, d in enumerate(drawings):
+        for j, m in enumerate(methods):
+            ax = axes[i][j]
+            p = inks.get((d, m))
+            if p is not None and Path(p).is_file():
+                ax.imshow(Image.open(p))
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if i == 0:
+                ax.set_title(m)
+            if j == 0:
+                ax.set_ylabel(d)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+
+
+__all__ = ["run_compare", "drawing_spec", "summarize", "METHODS", "DRAWINGS"]
