@@ -136,3 +136,8 @@ def test_paper_comparison_rows(paper_dir: Path) -> None:
     hl = [r for r in rows if r.shape == "figure-8" and r.what.startswith("HL")][0]
     assert hl.draw_s == pytest.approx(1.372 / 0.075, rel=0.01)
     assert "x paper" in format_rows(rows)
+
+
+def test_output_folder_is_refused(tmp_path: Path) -> None:
+    r = run("shape:circle", "-o", str(tmp_path))
+    assert r.returncode == 2 and "is a folder" in r.stderr and "Traceback" not in r.stderr

@@ -67,6 +67,11 @@ def plan_cmd(
 
     if fmt not in ("csv", "paper"):
         raise UserError(f"--format must be 'csv' or 'paper', got {fmt!r}")
+    for target in (output, plot):
+        if target is not None and target.is_dir():
+            raise UserError(
+                f"{target} is a folder: give a file name, e.g. {target / 'reference.csv'}"
+            )
     cfg = get_config(preset, config)
     overrides = {
         "speed_mps": speed,
@@ -99,11 +104,14 @@ def plan_cmd(
         result = plan(drawing, cfg, check_board=board_check, **overrides)
         ref, summary = result.reference, result.summary
         title = f"{Path(source).name}: {result.profile}"
-    (write_paper_waypoints if fmt == "paper" else write_reference)(ref, output)
-    if plot is not None:
-        from magnasketch.planning.plot import plot_speed
+    try:
+        (write_paper_waypoints if fmt == "paper" else write_reference)(ref, output)
+        if plot is not None:
+            from magnasketch.planning.plot import plot_speed
 
-        plot_speed(ref, plot, settings.speed_mps, settings.accel_mps2, title=title)
+            plot_speed(ref, plot, settings.speed_mps, settings.accel_mps2, title=title)
+    except OSError as e:
+        raise UserError(f"cannot write the output: {e}; check the path and permissions") from None
     typer.echo(f"wrote {output}")
     for line in summary.lines():
         typer.echo(line)
