@@ -87,9 +87,14 @@ def plan_cmd(
         if fd_velocity:
             ref = with_fd_velocity(ref)
         elif not 0.8 < ratio < 1.25:
+            how = (
+                "are zero while its positions move"
+                if ratio > 1e3
+                else f"are {ratio:.3g}x {'slower' if ratio > 1 else 'faster'} than its positions move"
+            )
             typer.secho(
-                f"warning: the velocity columns of {source} are {ratio:.3g}x slower than its "
-                "positions move; use --fd-velocity or --retime for a consistent reference",
+                f"warning: the velocity columns of {source} {how}; use --fd-velocity or "
+                "--retime for a consistent reference",
                 fg="yellow",
                 err=True,
             )
