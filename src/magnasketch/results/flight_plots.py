@@ -29,6 +29,10 @@ def plot_ink_over_strokes(
     the intended strokes drawn over it thinly."""
     from PIL import Image
 
+    from magnasketch.errors import UserError
+
+    if not isinstance(ink_png, bytes) and not Path(ink_png).is_file():
+        raise UserError(f"ink image {ink_png} not found: check the path")
     src = io.BytesIO(ink_png) if isinstance(ink_png, bytes) else ink_png
     with Image.open(src) as im:
         img = np.asarray(im.convert("RGB"))

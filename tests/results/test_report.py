@@ -1,0 +1,90 @@
+"""report.html: sections for what is given, self-contained, written atomically."""
+
+from __future__ import annotations
+
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from magnasketch.errors import UserError
+from magnasketch.results.report import write_report
+
+from . import synth
+
+
+class Scan(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.sections: list[str] = []
+        self.srcs: list[str] = []
+        self.iframes: list[dict] = []
+
+    def handle_starttag(self, tag: str, attrs: list) -> None:
+        a = dict(attrs)
+        if tag == "section":
+            self.sections.append(a["id"])
+        if tag in ("img", "script", "link") and (a.get("src") or a.get("href")):
+            self.srcs.append(a.get("src") or a.get("href"))
+        if tag == "iframe":
+            self.iframes.append(a)
+
+
+def scan(path: Path) -> Scan:
+    s = Scan()
+    s.feed(path.read_text(encoding="utf-8"))
+    return s
+
+
+def full_report(tmp_path: Path) -> Path:
+    log = synth.synthetic_log(tmp_path)
+    ref, traj = synth.synthetic_reference_and_trajectory()
+    Image.fromarray(np.full((30, 40, 3), 230, np.uint8)).save(tmp_path / "ink.png")
+    return write_report(
+        tmp_path / "out",
+        drawing=synth.drawing(),
+        reference=ref,
+        trajectory=traj,
+        log=log,
+        metrics={"coverage": 0.93, "nested": {"a": 1}},
+        ink_png=tmp_path / "ink.png",
+        hover_u=0.55,
+        u_bounds=(0.0, 1.0),
+        title="Circle <test>",
+    )
+
+
+def test_full_report_has_every_section_and_no_external_resource(tmp_path: Path) -> None:
+    path = full_report(tmp_path)
+    s = scan(path)
+    assert s.sections == ["metrics", "flight", "replay", "trajectory", "drawing"]
+    assert len(s.srcs) == 12 and all(src.startswith("data:image/png;base64,") for src in s.srcs)
+    assert len(s.iframes) == 1 and "MeshCat.Viewer" in s.iframes[0]["srcdoc"]
+    assert (path.parent / "replay.html").is_file()
+    text = path.read_text(encoding="utf-8")
+    assert "Circle &lt;test&gt;" in text and "nested.a" in text and "0.93" in text
+    # the log's drawing-phase error is in the metrics table (est lags sp by 0.2 s on r = 8 cm)
+    m = re.search(r"mean \|x error\| \(cm\)</td><td>([0-9.]+)", text)
+    assert m and 0.5 < float(m.group(1)) < 2.0
+    assert not list(path.parent.glob(".*.tmp"))
+
+
+def test_sections_only_for_what_is_given(tmp_path: Path) -> None:
+    path = write_report(tmp_path, drawing=synth.drawing())
+    assert scan(path).sections == ["drawing"]
+    assert not (tmp_path / "replay.html").exists()
+    ref, _ = synth.synthetic_reference_and_trajectory()
+    assert scan(write_report(tmp_path / "r", reference=ref)).sections == ["reference"]
+    assert scan(write_report(tmp_path / "m", metrics={"x": 1})).sections == ["metrics"]
+
+
+def test_failed_report_leaves_the_previous_one(tmp_path: Path) -> None:
+    path = write_report(tmp_path, metrics={"x": 1.0})
+    before = path.read_text(encoding="utf-8")
+    with pytest.raises(UserError, match="not found"):
+        write_report(tmp_path, metrics={"x": 2.0}, ink_png=tmp_path / "missing.png")
+    assert path.read_text(encoding="utf-8") == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.html"]
