@@ -1,0 +1,167 @@
+"""End to end over UDP: stock cflib + the real backend + the flight sequence vs the virtual Crazyflie.
+
+Also the faults: packets dropped and delayed, the server killed mid-flight, Ctrl-C while drawing.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import fast_config, figure8
+from PIL import Image
+
+from magnasketch.crtp.record import MOTORS_OFF
+from magnasketch.flight.board import BoardPose
+from magnasketch.flight.crazyflie import CflibBackend
+from magnasketch.flight.sequence import FlightSequence
+from magnasketch.flight.simbackend import SimBackend
+from magnasketch.flightlog import MODES, read_flight_log
+from magnasketch.sim.vehicle import VirtualCrazyflie
+from magnasketch.trajectory import write_trajectory
+
+BOARD = BoardPose((0.3, -0.15, 0.05), math.radians(30))
+START = (-0.12, -0.08)
+MAGNASKETCH = str(Path(sys.executable).with_name("magnasketch"))
+
+
+def _draw_error(log_path: Path) -> np.ndarray:
+    log = read_flight_log(log_path)
+    d = log.col("mode") == MODES.index("draw")
+    return np.abs(log.cols("est_x", "est_y")[d] - log.cols("sp_x", "sp_y")[d]).mean(0)
+
+
+def _ink(path: Path) -> np.ndarray:
+    return np.asarray(Image.open(path).convert("L")) < 128
+
+
+def test_figure8_over_udp_matches_in_process(serve, tmp_path) -> None:  # noqa: ANN001
+    cfg = fast_config()
+    traj = figure8(duration_s=4.0)
+    # in-process, simulated time
+    v0 = VirtualCrazyflie(cfg, seed=2, start_xy=START)
+    r0 = FlightSequence(SimBackend(v0, BOARD), traj, cfg, tmp_path / "inproc.csv").run()
+    v0.board.render_png(tmp_path / "inproc.png")
+    # over UDP, real time, through stock cflib and the board pose in both ends
+    v1 = VirtualCrazyflie(cfg, seed=2, start_xy=START)
+    srv = serve(v1, board=BOARD, out_dir=tmp_path / "server")
+    backend = CflibBackend(srv.uri, cfg, BOARD)
+    r1 = FlightSequence(backend, traj, cfg, tmp_path / "udp" / "log.csv").run()
+    srv.stop()
+    assert backend.virtual
+    assert r0.status == r1.status == "landed" and not v1.crashed, v1.status
+    assert srv.record.motors_off_in_air() == []
+    e0, e1 = _draw_error(tmp_path / "inproc.csv"), _draw_error(tmp_path / "udp" / "log.csv")
+    np.testing.assert_allclose(e1, e0, rtol=0.35, atol=0.004)
+    ink0, ink1 = _ink(tmp_path / "inproc.png"), _ink(tmp_path / "server" / "ink.png")
+    assert ink1.sum() > 0.5 * ink0.sum() > 0
+    inter = (ink0 & ink1).sum() / ink0.sum()  # the same figure in the same place on the board
+    assert inter > 0.3, inter
+    assert r1.pacing is not None and 9.5 < r1.pacing.median_ms < 10.5
+    assert srv.record.count("full_state") >= len(traj)
+
+
+def test_dropped_and_delayed_packets_still_land(serve, tmp_path) -> None:  # noqa: ANN001
+    cfg = fast_config()
+    v = VirtualCrazyflie(cfg, seed=3, start_xy=START)
+    srv = serve(v, drop=0.2, delay_s=0.02, seed=1)
+    r = FlightSequence(CflibBackend(srv.uri, cfg), figure8(duration_s=3.0), cfg,
+                       tmp_path / "log.csv").run()  # fmt: skip
+    assert r.status == "landed" and not v.crashed, v.status
+    assert srv.dropped > 50 and srv.record.motors_off_in_air() == []
+    assert float(v.true_state()[2]) < 0.0
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_server_killed_mid_flight_reports_lost_link_and_keeps_log(tmp_path) -> None:  # noqa: ANN001
+    port = _free_port()
+    proc = subprocess.Popen(
+        [MAGNASKETCH, "sim-server", "--port", str(port), "--vehicle", "kinematic"],
+        stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert "listening" in proc.stderr.readline()
+        cfg = fast_config()
+        backend = CflibBackend(f"udp://127.0.0.1:{port}", cfg)
+        killed: list[float] = []
+        send = backend.send_full_state
+
+        def send_then_kill(*a) -> None:  # noqa: ANN002
+            send(*a)
+            if not killed and len(seq._send_times) == 100:
+                proc.send_signal(signal.SIGKILL)
+                killed.append(time.monotonic())
+
+        backend.send_full_state = send_then_kill  # type: ignore[method-assign]
+        seq = FlightSequence(backend, figure8(), cfg, tmp_path / "log.csv")
+        r = seq.run()
+        took = time.monotonic() - killed[0]
+    finally:
+        proc.kill()
+        proc.wait()
+    assert r.status == "link_lost"
+    assert "lost" in r.reason or "no telemetry" in r.reason
+    assert took < 3.0
+    log = read_flight_log(tmp_path / "log.csv")
+    assert np.sum(log.col("mode") == MODES.index("draw")) > 50  # rows before the fault are kept
+
+
+def test_ctrl_c_while_drawing_lands_without_motors_off_in_air(serve, tmp_path) -> None:  # noqa: ANN001
+    cfg = fast_config()
+    traj_path = tmp_path / "f8.csv"
+    write_trajectory(figure8(duration_s=6.0), traj_path)
+    toml = tmp_path / "fast.toml"
+    fl = {f: getattr(cfg.flight, f) for f in ("takeoff_height_m", "settle_s", "hold_s",
+          "goto_speed_mps", "descend_speed_mps", "approach_height_m", "land_speed_mps")}  # fmt: skip
+    toml.write_text("[flight]\n" + "".join(f"{k} = {v}\n" for k, v in fl.items()))
+    v = VirtualCrazyflie(cfg, seed=4)
+    srv = serve(v)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(
+        [MAGNASKETCH, "fly", str(traj_path), "--uri", srv.uri, "-o", str(tmp_path / "run"),
+         "--config", str(toml)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    try:
+        assert srv.wait_for(lambda: srv.record.count("full_state") > 150, 30.0)
+        n_at_interrupt = len(srv.record.items())
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1, err
+    assert "aborted (interrupted (Ctrl-C))" in err
+    after = [i.kind for i in srv.record.items()[n_at_interrupt:] if i.kind != "full_state"]
+    assert after[:2] == ["hl_go_to", "notify_stop"]  # high-level command first, then hand over
+    assert "hl_land" in after and after.index("hl_land") < after.index("hl_stop")
+    assert srv.record.motors_off_in_air() == []
+    assert [i for i in srv.record.items() if i.kind in MOTORS_OFF and i.airborne] == []
+    assert not v.crashed and not srv.airborne()
+    log = read_flight_log(tmp_path / "run" / "log.csv")
+    assert MODES.index("abort") in log.col("mode")
+    assert (tmp_path / "run" / "flight.json").is_file()
+    assert srv.record.count("full_state") < 150 + 60 + 30  # streaming stopped soon after Ctrl-C
+
+
+@pytest.mark.parametrize("bad", ["nope.csv", "malformed"])
+def test_fly_refuses_bad_files_with_one_line(tmp_path, bad) -> None:  # noqa: ANN001
+    path = tmp_path / "t.csv"
+    if bad == "malformed":
+        path.write_text("t,x,y\n0,1,2\n")
+    else:
+        path = tmp_path / bad
+    p = subprocess.run([MAGNASKETCH, "fly", str(path), "--dry-run"], capture_output=True, text=True)
+    assert p.returncode == 2 and p.stderr.startswith("error: ") and "Traceback" not in p.stderr
