@@ -89,7 +89,9 @@ def strokes_cmd(
     """Turn INPUT into ordered strokes on the board and write strokes.svg (board mm, order kept)."""
     import json
 
-    from magnasketch.drawing import load_drawing_notes, write_preview_png, write_strokes_svg
+    from magnasketch.drawing import load_drawing_notes, write_strokes_svg
+    from magnasketch.drawing.preview import preview_png_bytes
+    from magnasketch.fileio import atomic_write_bytes
 
     cfg = get_config(preset, config)
     opts: dict[str, object] = {
@@ -112,10 +114,11 @@ def strokes_cmd(
     drawing, notes = load_drawing_notes(source, cfg, **opts)
     for n in notes:
         typer.secho(f"note: {n}", fg="yellow", err=True)
-    write_strokes_svg(drawing, output)
     start_m = opts["start_m"] or cfg.drawing.start_xy_m
-    if preview is not None:
-        write_preview_png(drawing, preview, start_m=start_m)  # type: ignore[arg-type]
+    png = preview_png_bytes(drawing, start_m=start_m) if preview is not None else None  # type: ignore[arg-type]
+    write_strokes_svg(drawing, output)
+    if preview is not None and png is not None:
+        atomic_write_bytes(preview, png)
     stats = drawing.summary()
     if as_json:
         typer.echo(json.dumps(stats))

@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from magnasketch.drawing.model import Drawing
-from magnasketch.fileio import atomic_path
+from magnasketch.fileio import atomic_write_bytes
 
 INK = "#1f2a44"
 PEN_UP = "#d9534f"
@@ -22,7 +22,19 @@ def write_preview_png(
     title: str | None = None,
     dpi: int = 110,
 ) -> None:
-    """Render ``drawing`` to a PNG at ``path`` (atomically)."""
+    """Render ``drawing`` to a PNG at ``path`` (atomically); ``start_m`` marks the start point."""
+    atomic_write_bytes(path, preview_png_bytes(drawing, start_m, title, dpi))
+
+
+def preview_png_bytes(
+    drawing: Drawing,
+    start_m: tuple[float, float] | None = None,
+    title: str | None = None,
+    dpi: int = 110,
+) -> bytes:
+    """The preview PNG as bytes (see :func:`write_preview_png`)."""
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -67,5 +79,6 @@ def write_preview_png(
         fontsize=9,
     )
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
