@@ -129,7 +129,8 @@ class VirtualCrazyflie:
         self.rng = np.random.default_rng(seed)
         self.tick = 0
         self.x = np.zeros(13)
-        self.x[0], self.x[1], self.x[2], self.x[3] = start_xy[0], start_xy[1], sc.floor_z_m, 1.0
+        self.floor_z = sc.floor_z_m + self.board_offset_m  # the drone stands on the real board
+        self.x[0], self.x[1], self.x[2], self.x[3] = start_xy[0], start_xy[1], self.floor_z, 1.0
         self.controller = controller
         self.commander = Commander()
         self.estimator = LighthouseEstimator(sc, noise, self.rng, 1.0 / FRAME_HZ)
@@ -163,7 +164,8 @@ class VirtualCrazyflie:
             b = cfg.board
             ink_extent = (-b.width_m / 2, b.width_m / 2, -b.height_m / 2, b.height_m / 2)
         self.board = InkBoard(ink_extent, sc.ink_resolution_m, sc.ink_width_m, sc.ink_gap_m)
-        self.estimator.update(self.x[0:3], self.x[7:10])
+        pos, vel = self.estimator.update(self.x[0:3], self.x[7:10])
+        self.commander.tell_state(pos, vel, self._yaw_true())
         self._last_contact[:] = self._contact_now()
 
     # ------------------------------------------------------------------ time
@@ -195,7 +197,7 @@ class VirtualCrazyflie:
         self.x, flags = S.run_ticks(
             self.x, self.p, self.h, k, self.tick, mode, self.cmd, self.att_g, self.att_s,
             self.mel_g, self.mel_s, self.motor_p, sc.motor_tau_s, self.pwm, self.u, noise,
-            sc.floor_z_m, sc.crash_speed_mps, out,
+            self.floor_z, sc.crash_speed_mps, out,
         )  # fmt: skip
         self.tick += k
         if self.pwm.any():
