@@ -155,7 +155,7 @@ def write_report(
         body = (
             f'<p><a href="{REPLAY_NAME}">Open the replay full window</a>. Drag to orbit, scroll '
             "to zoom; <em>Open Controls</em> &rarr; Animations to play, pause or scrub.</p>"
-            f'<iframe id="replay" title="3D replay" srcdoc="{html.escape(page, quote=True)}">'
+            f'<iframe id="replay-frame" title="3D replay" srcdoc="{html.escape(page, quote=True)}">'
             "</iframe>"
         )
         sections.append(("replay", "3D replay", body))
@@ -224,7 +224,7 @@ figure img {{ width: 100%; height: auto; display: block; }}
 table.metrics {{ border-collapse: collapse; background: #fff; }}
 table.metrics td, table.metrics th {{ border: 1px solid #ddd; padding: 4px 10px; text-align: left; }}
 table.metrics td:last-child {{ text-align: right; font-variant-numeric: tabular-nums; }}
-iframe#replay {{ width: 100%; height: 560px; border: 1px solid #ccc; background: #000; }}
+iframe#replay-frame {{ width: 100%; height: 560px; border: 1px solid #ccc; background: #000; }}
 </style></head>
 <body>
 <header><h1>{title}</h1><div>Generated {stamp} by magnasketch.</div><nav>{nav}</nav></header>
