@@ -82,3 +82,15 @@ def test_simplify_drops_collinear_points_and_keeps_corners() -> None:
     p = np.array([[0, 0], [1, 0.0001], [2, 0], [2, 1], [2, 2.0]])
     assert np.array_equal(simplify(p, 0.01), np.array([[0, 0], [2, 0], [2, 2.0]]))
     assert len(simplify(p, 0.0)) == 5
+
+
+def test_kdtree_greedy_matches_the_dense_kernel() -> None:
+    from magnasketch.drawing import _kernels
+    from magnasketch.drawing.ordering import _greedy_kdtree
+
+    rng = np.random.default_rng(7)
+    starts, ends = rng.uniform(-1, 1, (300, 2)), rng.uniform(-1, 1, (300, 2))
+    p0 = np.array([0.3, -0.2])
+    a = _kernels.greedy_order(starts, ends, p0)
+    b = _greedy_kdtree(starts, ends, p0)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])

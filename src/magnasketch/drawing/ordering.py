@@ -15,6 +15,7 @@ from scipy.spatial import cKDTree
 from magnasketch.errors import UserError
 
 _CANDIDATES_PER_END = 8
+_DENSE_GREEDY_MAX = 20_000  # above this the O(n^2) kernel gets slow: use a k-d tree
 
 
 def merge_strokes(strokes: Sequence[np.ndarray], tol: float) -> list[np.ndarray]:
@@ -84,6 +85,33 @@ def _candidates(
     return np.ascontiguousarray(idx, dtype=np.int64), np.atleast_1d(i0).astype(np.int64) % n
 
 
+def _greedy_kdtree(
+    starts: np.ndarray, ends: np.ndarray, p0: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest-neighbour order with reversal using a k-d tree (for many strokes)."""
+    n = len(starts)
+    tree = cKDTree(np.concatenate([starts, ends]))
+    used = np.zeros(n, bool)
+    order = np.empty(n, np.int64)
+    flipped = np.zeros(n, bool)
+    cur = p0
+    for k in range(n):
+        kq = 8
+        while True:
+            _, idx = tree.query(cur, k=min(kq, 2 * n))
+            idx = np.atleast_1d(idx)
+            free = idx[~used[idx % n]]
+            if len(free):
+                hit = int(free[0])
+                break
+            kq *= 4
+        s, f = hit % n, hit >= n
+        used[s] = True
+        order[k], flipped[k] = s, f
+        cur = starts[s] if f else ends[s]
+    return order, flipped
+
+
 def order_strokes(
     strokes: Sequence[np.ndarray],
     start: tuple[float, float] | np.ndarray = (0.0, 0.0),
@@ -103,7 +131,10 @@ def order_strokes(
     p0 = np.asarray(start, dtype=np.float64).reshape(2)
     starts = np.array([s[0] for s in strokes])
     ends = np.array([s[-1] for s in strokes])
-    order, flipped = _kernels.greedy_order(starts, ends, p0)
+    if len(strokes) <= _DENSE_GREEDY_MAX:
+        order, flipped = _kernels.greedy_order(starts, ends, p0)
+    else:
+        order, flipped = _greedy_kdtree(starts, ends, p0)
     if method == "2opt":
         A = np.where(flipped[:, None], ends[order], starts[order])
         B = np.where(flipped[:, None], starts[order], ends[order])
