@@ -88,3 +88,25 @@ def test_failed_report_leaves_the_previous_one(tmp_path: Path) -> None:
         write_report(tmp_path, metrics={"x": 2.0}, ink_png=tmp_path / "missing.png")
     assert path.read_text(encoding="utf-8") == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report.html"]
+
+
+def test_cli_report_and_replay_from_stage_files(tmp_path: Path) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from magnasketch.cli import app
+
+    log = synth.write_synthetic_log(tmp_path / "log.csv")
+    (tmp_path / "metrics.json").write_text(json.dumps({"coverage": 0.5}))
+    r = CliRunner().invoke(
+        app,
+        ["report", "-o", str(tmp_path / "out"), "--log", str(log), "--metrics",
+         str(tmp_path / "metrics.json"), "--title", "cli"],
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    s = scan(tmp_path / "out" / "report.html")
+    assert s.sections == ["metrics", "flight", "replay"]
+    r = CliRunner().invoke(app, ["replay", str(log), "-o", str(tmp_path / "r.html")])
+    assert r.exit_code == 0, r.output
+    assert "MeshCat.Viewer" in (tmp_path / "r.html").read_text(encoding="utf-8")

@@ -1,4 +1,4 @@
-"""Results commands: analyze (the paper's error table for flight logs)."""
+"""Results commands: analyze (the paper's error table), replay (3D HTML) and report."""
 
 from __future__ import annotations
 
@@ -42,3 +42,77 @@ def analyze_cmd(
         typer.echo(format_table(result), nl=False)
         if csv_out is not None:
             typer.echo(f"wrote {csv_out}")
+
+
+def _strokes(path: Path | None):  # -> Drawing | None
+    if path is None:
+        return None
+    from magnasketch.drawing.strokes_svg import read_strokes_svg
+
+    return read_strokes_svg(path)
+
+
+@app.command("replay")
+def replay_cmd(
+    log: Path = typer.Argument(..., help="Flight log CSV (ours) to replay."),
+    output: Path = typer.Option(Path("replay.html"), "--output", "-o", help="HTML file to write."),
+    strokes: Path | None = typer.Option(None, "--strokes", help="strokes.svg to show faintly."),
+    source: str = typer.Option("true", "--source", help="Positions: true (sim), est or sp."),
+) -> None:
+    """Write an offline 3D replay (drone, stylus, board, ink appearing) of a flight log."""
+    import dataclasses
+
+    from magnasketch.errors import UserError
+    from magnasketch.flightlog import read_flight_log
+    from magnasketch.results.replay import replay_from_log, write_replay
+    from magnasketch.results.settings import DEFAULT_RESULTS
+
+    if source not in ("true", "est", "sp"):
+        raise UserError(f"--source must be true, est or sp, not {source!r}")
+    cfg = dataclasses.replace(DEFAULT_RESULTS, replay_source=source)
+    drawing = _strokes(strokes)
+    kw = {"strokes": drawing.strokes, "board_size_m": drawing.board_size_m} if drawing else {}
+    try:
+        page = replay_from_log(read_flight_log(log), cfg=cfg, title=log.name, **kw)
+    except ValueError as e:
+        raise UserError(f"{log}: {e}") from None
+    typer.echo(f"wrote {write_replay(output, page)}")
+
+
+@app.command("report")
+def report_cmd(
+    output: Path = typer.Option(Path("report"), "--output", "-o", help="Folder for report.html."),
+    log: Path | None = typer.Option(None, "--log", help="Flight log CSV (ours)."),
+    trajectory: Path | None = typer.Option(None, "--trajectory", help="Trajectory CSV."),
+    reference: Path | None = typer.Option(None, "--reference", help="Reference CSV."),
+    strokes: Path | None = typer.Option(None, "--strokes", help="strokes.svg (the drawing)."),
+    metrics: Path | None = typer.Option(None, "--metrics", help="metrics.json to tabulate."),
+    ink: Path | None = typer.Option(None, "--ink", help="ink.png from the flight."),
+    title: str = typer.Option("Magnasketch report", "--title", help="Page title."),
+) -> None:
+    """Write a self-contained report.html from whichever stage files are given."""
+    import json
+
+    from magnasketch.errors import UserError
+    from magnasketch.flightlog import read_flight_log
+    from magnasketch.reference import read_reference
+    from magnasketch.results.report import write_report
+    from magnasketch.trajectory import read_trajectory
+
+    m = None
+    if metrics is not None:
+        try:
+            m = json.loads(metrics.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as e:
+            raise UserError(f"metrics {metrics} cannot be read as JSON: {e}") from None
+    path = write_report(
+        output,
+        drawing=_strokes(strokes),
+        reference=read_reference(reference) if reference else None,
+        trajectory=read_trajectory(trajectory) if trajectory else None,
+        log=read_flight_log(log) if log else None,
+        metrics=m,
+        ink_png=ink,
+        title=title,
+    )
+    typer.echo(f"wrote {path}")

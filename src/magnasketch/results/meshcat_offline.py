@@ -19,6 +19,7 @@ class OfflineWindow:
     """Drop-in for ``meshcat.visualizer.ViewerWindow`` that records instead of sending."""
 
     def __init__(self) -> None:
+        import_meshcat()
         from meshcat.servers.tree import SceneTree
 
         self.tree = SceneTree()
@@ -87,18 +88,24 @@ class OfflineWindow:
 
 def viewer_js() -> str:
     """The meshcat viewer bundle shipped in the meshcat package (three.js, MIT)."""
-    import meshcat
-
-    p = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    p = Path(import_meshcat().__file__).parent / "viewer" / "dist" / "main.min.js"
     # "</script" cannot appear inside an inline script
     return p.read_text(encoding="utf-8").replace("</script", "<\\/script")
 
 
+def import_meshcat() -> Any:
+    """``import meshcat`` without its pyzmq deprecation warning (we never use its server)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
+    return meshcat
+
+
 def offline_visualizer() -> Any:
     """A ``meshcat.Visualizer`` backed by an :class:`OfflineWindow` (no server, no sockets)."""
-    import meshcat
-
-    return meshcat.Visualizer(window=OfflineWindow())
+    return import_meshcat().Visualizer(window=OfflineWindow())
 
 
 _PAGE = """<!DOCTYPE html>
