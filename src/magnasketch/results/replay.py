@@ -63,7 +63,7 @@ _RX90 = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # three.js cylinders run
 
 
 def _add_drone(vis: Any, cfg: ResultsConfig) -> None:
-    import meshcat.geometry as g
+    from meshcat import geometry as g
 
     dark = g.MeshPhongMaterial(color=0x303030)
     vis["body"].set_object(g.Box([0.03, 0.03, 0.008]), dark)
@@ -90,7 +90,7 @@ def _add_drone(vis: Any, cfg: ResultsConfig) -> None:
 
 
 def _lines(points3: np.ndarray) -> Any:
-    import meshcat.geometry as g
+    from meshcat import geometry as g
 
     return g.PointsGeometry(np.ascontiguousarray(points3.T, dtype=np.float32))
 
@@ -112,10 +112,14 @@ def replay_html(
     ``ink`` (N,) marks samples where the stylus leaves ink, at ``tip`` (N, 3) (default: ``pos``);
     ``strokes`` are the intended (M, 2) polylines shown faintly on the board.
     """
-    import meshcat.geometry as g
-    from meshcat.animation import Animation
+    from magnasketch.results.meshcat_offline import (
+        OfflineWindow,
+        import_meshcat,
+        offline_visualizer,
+    )
 
-    from magnasketch.results.meshcat_offline import OfflineWindow, offline_visualizer
+    g = import_meshcat().geometry
+    from meshcat.animation import Animation
 
     t = np.asarray(t, float)
     pos = np.asarray(pos, float)
