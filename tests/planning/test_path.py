@@ -34,7 +34,7 @@ def test_square_corners_become_arcs_within_deviation() -> None:
     assert path.total_length < 0.3
 
 
-def test_arcs_never_use_more_than_half_a_segment() -> None:
+def test_arcs_never_overlap_or_overshoot() -> None:
     zig = _xyz(np.array([[0, 0], [0.01, 0.0], [0.01, 0.002], [0.02, 0.002]]))
     path = rounded_path(zig, deviation_m=0.01)  # the deviation alone would allow huge arcs
     assert np.all(path.length >= -1e-15)
@@ -75,3 +75,11 @@ def test_clean_polyline_drops_repeats_and_line_path() -> None:
     path = line_path(np.zeros(3), np.array([0, 0, 0.02]))
     pos, tan, kn = path.evaluate(np.array([0.01]))
     assert np.allclose(pos, [[0, 0, 0.01]]) and np.allclose(tan, [[0, 0, 1]]) and not kn.any()
+
+
+def test_corner_takes_the_segment_a_straight_neighbour_leaves() -> None:
+    # the middle vertex is collinear (no arc), so the corner may use the whole 1 cm segment
+    pts = _xyz(np.array([[0.0, 0.0], [0.0, 0.01], [0.0, 0.02], [0.1, 0.02]]))
+    path = rounded_path(pts, deviation_m=0.01)
+    arc = path.kind == ARC
+    assert arc.sum() == 1 and path.radius[arc][0] == pytest.approx(0.01)

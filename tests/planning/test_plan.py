@@ -166,3 +166,23 @@ def test_noise_points_do_not_stall_a_stroke() -> None:
     # without the filter the 30 um zig-zag is a pair of cusps: two extra full stops
     stalled = plan(Drawing(strokes=(line,)), CFG, min_segment_m=1e-7).summary.pen_down_s
     assert stalled > clean_t + 0.1
+
+
+@pytest.mark.parametrize("corner", [0.0, 0.005])
+def test_pen_up_moves_are_slow_only_near_the_board(corner: float) -> None:
+    d = Drawing(
+        strokes=(np.array([[-0.1, 0.0], [-0.05, 0.0]]), np.array([[0.05, 0.0], [0.1, 0.0]]))
+    )
+    result = plan(d, CFG, lift_corner_m=corner)
+    ref = result.reference
+    speed = np.linalg.norm(ref.vel, axis=1)
+    z = ref.pos[:, 2]
+    in_zone = (z < P.touch_zone_m - 1e-9) & (ref.pen < 0.5)
+    assert speed[in_zone].max() <= P.lift_speed_mps * (1 + 1e-6)
+    assert speed[~in_zone & (ref.pen < 0.5)].max() > P.lift_speed_mps * 1.5  # faster above it
+    moving_sideways = np.linalg.norm(ref.vel[:, :2], axis=1) > 1e-9
+    assert np.all(z[moving_sideways & (ref.pen < 0.5)] >= P.touch_zone_m - 1e-9)
+    if corner == 0:  # the stylus moves sideways only at full lift height
+        assert np.all(z[moving_sideways & (ref.pen < 0.5)] >= P.lift_height_m - 1e-9)
+    kinds = [k for k, *_ in result.spans]
+    assert kinds.count("lift") == 2 and kinds.count("lower") == 2 and kinds.count("transit") == 1

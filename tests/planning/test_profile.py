@@ -81,3 +81,15 @@ def test_random_polylines_respect_limits(pts: list, v: float, a: float) -> None:
         assert np.linalg.norm(vel, axis=1).max() <= v * (1 + 1e-9)
         assert np.linalg.norm(acc, axis=1).max() <= a * (1 + 1e-9)
         assert np.linalg.norm(vel[0]) == 0 and np.linalg.norm(vel[-1]) < 1e-9
+
+
+def test_sharp_corners_without_arcs_are_full_stops() -> None:
+    sq = np.array([[0, 0], [0.05, 0], [0.05, 0.05], [0, 0.05]], float)
+    m = _motion(sq, 0.1, 0.5, dev=0.0)
+    pos, vel, acc = _dense_kinematics(m)
+    speed = np.linalg.norm(vel, axis=1)
+    for corner in sq[1:3]:
+        near = np.linalg.norm(pos[:, :2] - corner, axis=1) < 1e-4
+        assert speed[near].max() < 0.01  # sqrt(2 a d) with d = 0.1 mm
+    assert np.linalg.norm(acc, axis=1).max() <= 0.5 * (1 + 1e-9)
+    assert m.duration == pytest.approx(3 * (0.05 / 0.1 + 0.1 / 0.5), rel=0.02)

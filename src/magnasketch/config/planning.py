@@ -42,7 +42,16 @@ class PlanningConfig:
     )
     grid_step_m: float = fld(0.0005, "m", "arc-length step of the speed-profile grid")
     transit_speed_mps: float = fld(0.15, "m/s", "pen-up travel speed at lift height")
-    lift_speed_mps: float = fld(0.05, "m/s", "vertical speed of lifts and touch-downs")
+    lift_speed_mps: float = fld(0.05, "m/s", "vertical speed within the touch zone")
+    touch_zone_m: float = fld(
+        0.01, "m", "height above the board where the arm may still touch: vertical moves are slow"
+    )
+    lift_corner_m: float = fld(
+        0.005,
+        "m",
+        "round the pen-up corners at lift height by up to this much (0 = stop there); the arcs "
+        "stay above the touch zone",
+    )
     lift_height_m: float = fld(0.02, "m", "stylus lift between strokes (clear of the arm travel)")
     preload_m: float = fld(0.002, "m", "how far the reference presses into the board while drawing")
     dwell_s: float = fld(0.2, "s", "pause after touching down so contact settles")

@@ -71,6 +71,8 @@ def check_settings(p: PlanningConfig) -> None:
         "junction_deviation_m": p.junction_deviation_m,
         "min_segment_m": p.min_segment_m,
         "smoothing_s": p.smoothing_s,
+        "touch_zone_m": p.touch_zone_m,
+        "lift_corner_m": p.lift_corner_m,
     }
     for name, v in non_negative.items():
         if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):

@@ -51,6 +51,16 @@ class Path:
         k[arc] = 1.0 / self.radius[arc]
         return k
 
+    def end_tangents(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit tangents at the start and at the end of each primitive, (P, 3) each."""
+        start = np.where((self.kind == ARC)[:, None], self.e2, self.e1)
+        end = start.copy()
+        arc = self.kind == ARC
+        if arc.any():
+            phi = (self.length[arc] / self.radius[arc])[:, None]
+            end[arc] = -np.sin(phi) * self.e1[arc] + np.cos(phi) * self.e2[arc]
+        return start, end
+
     def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position (m), unit tangent and curvature vector kappa*N (1/m) at arc lengths ``s``.
 
@@ -124,30 +134,38 @@ def split_at_cusps(points: np.ndarray, cusp_angle_deg: float) -> list[np.ndarray
 def rounded_path(points: np.ndarray, deviation_m: float) -> Path:
     """The polyline ``points`` ((N, 3), N >= 2, no repeated points) with corners rounded by arcs.
 
-    Each arc is tangent to both segments at a vertex, deviates at most ``deviation_m`` from the
-    vertex and takes at most half of each neighbouring segment. The first and last points are
-    kept exactly.
+    Each arc is tangent to both segments at a vertex and deviates at most ``deviation_m`` from
+    the vertex; two arcs never overlap (each gets at least half of a shared segment, more if the
+    other needs less). The first and last points are kept exactly.
     """
     p = np.asarray(points, dtype=float)
     d = np.diff(p, axis=0)
     seg_len = np.linalg.norm(d, axis=1)
     u = d / seg_len[:, None]
     n_v = len(p)
-    tangent_len = np.zeros(n_v)
-    radius = np.zeros(n_v)
     turn = np.zeros(n_v)
+    want = np.zeros(n_v)  # tangent length each vertex's deviation allows
     for j in range(1, n_v - 1):
-        c = float(np.clip(u[j - 1] @ u[j], -1.0, 1.0))
-        alpha = float(np.arccos(c))
+        alpha = float(np.arccos(np.clip(u[j - 1] @ u[j], -1.0, 1.0)))
         if alpha < 1e-9:
             continue
         half = np.cos(alpha / 2)  # sine of half the interior angle
-        t_max = 0.5 * min(seg_len[j - 1], seg_len[j])
-        t_dev = deviation_m * half / (1.0 - half) * np.tan(alpha / 2) if half < 1 else np.inf
-        t = min(t_dev, t_max)
-        if t <= 0:
+        turn[j] = alpha
+        want[j] = deviation_m * half / (1.0 - half) * np.tan(alpha / 2) if half < 1 else np.inf
+    # A segment is shared by the arcs at its two ends: each gets what it wants if the other
+    # leaves room, and at least half of it.
+    tangent_len = np.zeros(n_v)
+    radius = np.zeros(n_v)
+    for j in range(1, n_v - 1):
+        if turn[j] == 0:
             continue
-        tangent_len[j], radius[j], turn[j] = t, t / np.tan(alpha / 2), alpha
+        room_in = seg_len[j - 1] - min(want[j - 1], 0.5 * seg_len[j - 1])
+        room_out = seg_len[j] - min(want[j + 1], 0.5 * seg_len[j])
+        t = min(want[j], room_in, room_out)
+        if t > 0:
+            tangent_len[j], radius[j] = t, t / np.tan(turn[j] / 2)
+        else:
+            turn[j] = 0.0
     prims = []
     for i in range(n_v - 1):
         a = p[i] + u[i] * tangent_len[i]

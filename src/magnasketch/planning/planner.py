@@ -18,15 +18,13 @@ from magnasketch.config import Config, PlanningConfig
 from magnasketch.drawing import Drawing
 from magnasketch.planning.checks import check_drawing, planning_settings, profile_name
 from magnasketch.planning.paper_profiles import finite_difference_stroke, inverse_curvature_stroke
-from magnasketch.planning.path import clean_polyline, line_path, rounded_path, split_at_cusps
+from magnasketch.planning.path import clean_polyline, rounded_path, split_at_cusps
+from magnasketch.planning.penup import pen_up_motions
 from magnasketch.planning.profile import plan_speed
 from magnasketch.planning.segments import (
     DWELL,
     HOLD,
-    LIFT,
-    LOWER,
     STROKE,
-    TRANSIT,
     Hold,
     Motion,
     Segment,
@@ -98,29 +96,19 @@ def _segments(strokes: list[np.ndarray], p: PlanningConfig, profile: str) -> lis
     z_down, z_up = -p.preload_m, p.lift_height_m
     segs: list[Segment] = []
 
-    def move(kind: str, a: np.ndarray, b: np.ndarray, v_max: float) -> None:
-        if np.linalg.norm(b - a) <= 1e-12:
-            return
-        path = line_path(a, b)
-        prof = plan_speed(path, v_max, p.accel_mps2, p.lateral_accel_fraction, p.grid_step_m)
-        segs.append(Motion(kind, path, prof, pen=0))
-
     def at(xy: np.ndarray, z: float) -> np.ndarray:
         return np.array([xy[0], xy[1], z])
 
     first = strokes[0][0]
     segs.append(Hold(HOLD, at(first, z_up), p.hold_s, pen=0))
     for i, stroke in enumerate(strokes):
-        start, end = stroke[0], stroke[-1]
-        if i > 0:
-            prev = strokes[i - 1][-1]
-            move(TRANSIT, at(prev, z_up), at(start, z_up), p.transit_speed_mps)
-        move(LOWER, at(start, z_up), at(start, z_down), p.lift_speed_mps)
+        prev_end = strokes[i - 1][-1] if i > 0 else None
+        segs.extend(pen_up_motions(prev_end, stroke[0], p))
         if p.dwell_s > 0:
-            segs.append(Hold(DWELL, at(start, z_down), p.dwell_s, pen=1, stroke=i))
+            segs.append(Hold(DWELL, at(stroke[0], z_down), p.dwell_s, pen=1, stroke=i))
         pts = np.column_stack([stroke, np.full(len(stroke), z_down)])
         segs.extend(_stroke_segments(pts, p, profile, i))
-        move(LIFT, at(end, z_down), at(end, z_up), p.lift_speed_mps)
+    segs.extend(pen_up_motions(strokes[-1][-1], None, p))
     segs.append(Hold(HOLD, at(strokes[-1][-1], z_up), p.hold_s, pen=0))
     return [s for s in segs if s.duration > 0 or s is segs[-1]]
 

@@ -5,11 +5,12 @@ Along each cell the tangential acceleration is constant (speed squared is linear
 A forward pass (accelerate as hard as allowed) and a backward pass (brake as late as allowed) give
 the fastest profile that keeps, at every instant:
 
-* speed <= ``v_max`` and centripetal acceleration ``v^2 kappa <= lateral_fraction * a_max``;
+* speed <= ``v_max`` (per primitive) and centripetal acceleration ``v^2 kappa <= lateral_fraction * a_max``;
 * total acceleration ``sqrt(a_t^2 + (v^2 kappa)^2) <= a_max`` exactly, not just at grid points:
   each cell's tangential limit is computed from an upper bound of its speed.
 
-With only straight lines this is the trapezoid (or triangle) profile of a pen plotter.
+With only straight lines this is the trapezoid (or triangle) profile of a pen plotter. Where
+the path turns without an arc (a corner left sharp) the profile comes to a full stop.
 """
 
 from __future__ import annotations
@@ -47,46 +48,60 @@ class SpeedProfile:
         return s, v, np.where(at_end, 0.0, a)
 
 
-def cell_grid(path: Path, grid_step_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Node arc lengths (m) and per-cell curvature (1/m); at least two cells."""
+def cell_grid(
+    path: Path, grid_step_m: float, v_max: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]:
+    """Node arc lengths (m), per-cell curvature (1/m) and speed limit (m/s, from the
+    per-primitive ``v_max``), and the nodes where the tangent turns without an arc (the motion
+    must stop there). Each primitive gets at least two cells, so no cell lies between two stops.
+    """
     nodes = [np.array([0.0])]
-    kappa = []
-    curv = path.curvature
-    for s0, length, k in zip(path.s0, path.length, curv, strict=True):
+    kappa, vcap, stops = [], [], []
+    count = 0
+    start_tan, end_tan = path.end_tangents()
+    prev_tan = None
+    for s0, length, k, vm, t0, t1 in zip(
+        path.s0, path.length, path.curvature, v_max, start_tan, end_tan, strict=True
+    ):
         if length <= 0:
             continue
-        n = max(1, int(np.ceil(length / grid_step_m)))
+        if prev_tan is not None and prev_tan @ t0 < 1 - 1e-9:
+            stops.append(count)
+        prev_tan = t1
+        n = max(2, int(np.ceil(length / grid_step_m)))
         nodes.append(s0 + length * np.arange(1, n + 1) / n)
         kappa.append(np.full(n, k))
-    s = np.concatenate(nodes)
-    kap = np.concatenate(kappa) if kappa else np.zeros(0)
-    if len(kap) == 0:
-        return np.array([0.0, 0.0, 0.0]), np.zeros(2)
-    if len(kap) == 1:
-        s = np.array([s[0], 0.5 * (s[0] + s[1]), s[1]])
-        kap = np.array([kap[0], kap[0]])
-    return s, kap
+        vcap.append(np.full(n, vm))
+        count += n
+    if not kappa:
+        return np.array([0.0, 0.0, 0.0]), np.zeros(2), np.full(2, float(np.min(v_max))), []
+    return np.concatenate(nodes), np.concatenate(kappa), np.concatenate(vcap), stops
 
 
 def plan_speed(
     path: Path,
-    v_max: float,
+    v_max: float | np.ndarray,
     a_max: float,
     lateral_fraction: float = 0.7,
     grid_step_m: float = 0.0005,
 ) -> SpeedProfile:
-    """The fastest rest-to-rest profile along ``path`` under the limits above (SI units)."""
-    s, kap = cell_grid(path, grid_step_m)
+    """The fastest rest-to-rest profile along ``path`` under the limits above (SI units).
+
+    ``v_max`` is one speed limit or one per primitive of ``path`` (m/s).
+    """
+    caps = np.broadcast_to(np.asarray(v_max, dtype=float), path.kind.shape)
+    s, kap, cap, stops = cell_grid(path, grid_step_m, caps)
     ds = np.diff(s)
     n = len(s)
     with np.errstate(divide="ignore"):
         v_curve = np.where(
             kap > 0, np.sqrt(lateral_fraction * a_max / np.maximum(kap, 1e-300)), np.inf
         )
-    vlim = np.full(n, v_max)
-    vlim[:-1] = np.minimum(vlim[:-1], v_curve)
-    vlim[1:] = np.minimum(vlim[1:], v_curve)
-    vlim[0] = vlim[-1] = 0.0
+    v_cell = np.minimum(cap, v_curve)
+    vlim = np.full(n, np.inf)
+    vlim[:-1] = np.minimum(vlim[:-1], v_cell)
+    vlim[1:] = np.minimum(vlim[1:], v_cell)
+    vlim[[0, -1, *stops]] = 0.0
     v = vlim.copy()
     a2 = a_max * a_max
     # Forward pass: accelerate as hard as the cell's limit allows.

@@ -26,10 +26,21 @@ class Motion:
     profile: SpeedProfile
     pen: int
     stroke: int = -1
+    parts: tuple[tuple[str, float, float], ...] = ()  # (kind, s_start, s_end) sub-spans
 
     @property
     def duration(self) -> float:
         return self.profile.duration
+
+    def part_spans(self) -> list[tuple[str, float, float]]:
+        """(kind, t_start, t_end) of each part, or of the whole motion (local time, s)."""
+        if not self.parts:
+            return [(self.kind, 0.0, self.duration)]
+        prof = self.profile
+        return [
+            (k, float(np.interp(a, prof.s, prof.t)), float(np.interp(b, prof.s, prof.t)))
+            for k, a, b in self.parts
+        ]
 
     def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position (m), velocity (m/s), acceleration (m/s^2) at local times ``tau`` (s)."""
@@ -129,8 +140,11 @@ def sample_chain(segments: list[Segment], dt: float) -> Sampled:
         acc = np.gradient(vel, dt, axis=0)
         vel[0] = vel[-1] = 0.0
         acc[0] = acc[-1] = 0.0
-    spans = [
-        (seg.kind, float(starts[j]), float(starts[j + 1]), seg.stroke)
-        for j, seg in enumerate(segments)
-    ]
+    spans = []
+    for j, seg in enumerate(segments):
+        if isinstance(seg, Motion) and seg.parts:
+            t0 = float(starts[j])
+            spans += [(k, t0 + a, t0 + b, seg.stroke) for k, a, b in seg.part_spans()]
+        else:
+            spans.append((seg.kind, float(starts[j]), float(starts[j + 1]), seg.stroke))
     return Sampled(t=t, pos=pos, vel=vel, acc=acc, pen=pen, spans=spans)
