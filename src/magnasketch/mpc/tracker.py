@@ -42,6 +42,7 @@ class TrackSummary:
     total_s: float
     max_iterations: int
     max_kkt_residual: float
+    tip_err_mean_m: float | None = None
     note: str | None = None
 
     def lines(self) -> list[str]:
@@ -51,6 +52,11 @@ class TrackSummary:
             f"position error vs reference: mean {self.pos_err_mean_m * 1e3:.2f} mm, "
             f"max {self.pos_err_max_m * 1e3:.2f} mm, mean after the first 50 steps "
             f"{self.pos_err_mean_after_m * 1e3:.2f} mm",
+            *(
+                [f"stylus tip vs reference while drawing: mean {self.tip_err_mean_m * 1e3:.2f} mm"]
+                if self.tip_err_mean_m is not None
+                else []
+            ),
             f"steps with a motor command at its bound: {self.saturated_steps}",
             f"QP solve per step: median {self.solve_median_s * 1e3:.3f} ms, "
             f"p99 {self.solve_p99_s * 1e3:.3f} ms (max {self.max_iterations} active-set iterations, "
@@ -76,20 +82,36 @@ def consistent(ref: Reference, rtol: float = 0.2) -> tuple[Reference, str | None
     return replace(ref, vel=v_pos, acc=acc), note
 
 
-def reference_states(ref: Reference, g: float) -> np.ndarray:
-    """Full 13-states (T, 13) of a reference: attitude from the thrust direction for the reference
-    acceleration (differential flatness) with the reference yaw, rates from consecutive attitudes."""
+def reference_states(ref: Reference, p: np.ndarray, iterations: int = 3) -> np.ndarray:
+    """Dynamically consistent full 13-states (T, 13) for a reference of ink positions.
+
+    ``ref.pos`` is where the stylus should draw (for a level drone at rest, the state position
+    itself). The attitude points the thrust along m (a + g z) - F_contact (differential flatness,
+    with the stylus's normal, magnet and friction forces at that state) with the reference yaw; the
+    body rates follow from consecutive attitudes; the centre of mass is shifted horizontally so that
+    the tilted, deflected stylus tip (not the body) lands on the reference. Iterated because the
+    contact force depends on the state.
+    """
     n = len(ref)
     X = np.zeros((n, 13))
     X[:, 0:3] = ref.pos
-    q = thrust_attitude(ref.acc, ref.yaw, g)
-    X[:, 3:7] = q
+    X[:, 3] = 1.0
     X[:, 7:10] = ref.vel
-    if n > 1:
-        dq = quat_mul(quat_conj(q[:-1]), q[1:])
-        w = 2.0 * dq[:, 1:4] * np.sign(dq[:, 0:1]) / ref.dt
-        X[:-1, 10:13] = w
-        X[-1, 10:13] = w[-1]
+    level = np.array([p[P.TIPX], p[P.TIPY]])
+    g = np.array([0.0, 0.0, p[P.GRAV]])
+    for _ in range(iterations):
+        contact = contact_batch(X, p)
+        f = p[P.MASS] * (ref.acc + g) - contact[:, 5:8]
+        q = thrust_attitude(f / p[P.MASS] - g, ref.yaw, p[P.GRAV])
+        X[:, 3:7] = q
+        if n > 1:
+            dq = quat_mul(quat_conj(q[:-1]), q[1:])
+            w = 2.0 * dq[:, 1:4] * np.sign(dq[:, 0:1]) / ref.dt
+            X[:-1, 10:13] = w
+            X[-1, 10:13] = w[-1]
+        if int(p[P.CONTACT]) == 2:  # a physical stylus: put its tip, not the body, on the path
+            tip = contact_batch(X, p)[:, 0:2] - X[:, 0:2]
+            X[:, 0:2] = ref.pos[:, 0:2] + level - tip
     return X
 
 
@@ -110,6 +132,7 @@ def reference_inputs(xref: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:
     )
     J = p[P.JXX : P.JZZ + 1]
     contact = contact_batch(xref, p)
+    tip = np.array([p[P.TIPX], p[P.TIPY], p[P.TIPZ]])
     q = xref[:, 3:7]
     zb = np.stack(
         [
@@ -121,9 +144,24 @@ def reference_inputs(xref: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:
     )
     f = p[P.MASS] * (acc + np.array([0.0, 0.0, p[P.GRAV]])) - contact[:, 5:8]
     w = xref[:, 10:13]
-    tau = J * wdot + np.cross(w, J * w)
+    f_body = _to_body(q, contact[:, 5:8])
+    tau = J * wdot + np.cross(w, J * w) - np.cross(tip, f_body)
     wrench = np.column_stack([np.sum(f * zb, axis=1), tau])
     return wrench @ np.linalg.inv(mix).T
+
+
+def _to_body(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R(q)' v for rows of q (N, 4) and v (N, 3)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    R = np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1),
+        ],
+        axis=1,
+    )
+    return np.einsum("nji,nj->ni", R, v)
 
 
 def cost_matrices(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -174,7 +212,7 @@ def prepare_windows(
     h, N = cfg.mpc.dt_s, mpc.N
     base = lin.x_eq.copy()
     base[0:3] = 0.0
-    xref = reference_states(ref, cfg.model.gravity_mps2)
+    xref = reference_states(ref, p)
     T = len(ref)
     xpad = np.vstack([xref, np.repeat(xref[-1:], N + 1, axis=0)])
     xpad[T:, 7:13] = 0.0
@@ -210,7 +248,7 @@ def track(
     mpc, lin, p = build_mpc(cfg, horizon)
     N, h = mpc.N, cfg.mpc.dt_s
     base, r, c, ur = prepare_windows(ref, cfg, mpc, lin)
-    xref = reference_states(ref, cfg.model.gravity_mps2)
+    xref = reference_states(ref, p)
     T = len(ref)
     X = np.empty((T, 13))
     U = np.empty((T, 4))
@@ -248,6 +286,11 @@ def track(
             progress(k + 1, T)
     acc = np.array([state_derivative(X[k], U[k], p)[7:10] for k in range(T)])
     err = np.linalg.norm(X[:, 0:3] - ref.pos, axis=1)
+    tip_err = None
+    down = ref.pen > 0.5
+    if int(p[P.CONTACT]) == 2 and down.any():
+        ink = contact_batch(X, p)[:, 0:2] - p[[P.TIPX, P.TIPY]]
+        tip_err = float(np.linalg.norm(ink[down] - ref.pos[down, 0:2], axis=1).mean())
     m = cfg.model
     sat = int(np.sum(np.any((U <= m.u_min + 1e-9) | (U >= m.u_max - 1e-9), axis=1)))
     summary = TrackSummary(
@@ -262,5 +305,6 @@ def track(
         total_s=time.perf_counter() - t_start,
         max_iterations=int(iters.max()),
         max_kkt_residual=float(kkt.max()),
+        tip_err_mean_m=tip_err,
     )
     return Trajectory(t=ref.t.copy(), x=X, acc=acc, u=U), replace(summary, note=note)
