@@ -84,7 +84,9 @@ class SimConfig:
     lighthouse_jitter_m: float = fld(
         0.0005, "m", "white position noise SD per axis (0.7 mm RMS step-to-step)"
     )
-    lighthouse_bias_m: float = fld(0.002, "m", "slowly varying position bias SD per axis")
+    lighthouse_bias_m: float = fld(
+        0.005, "m", "slowly varying position bias SD per axis (absolute accuracy ~1 cm)"
+    )
     lighthouse_bias_tau_s: float = fld(5.0, "s", "correlation time of the bias")
     velocity_noise_mps: float = fld(0.003, "m/s", "white velocity-estimate noise SD per axis")
     gyro_noise_radps: float = fld(0.002, "rad/s", "white gyro noise SD per axis")

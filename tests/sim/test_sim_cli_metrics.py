@@ -1,0 +1,180 @@
+"""`magnasketch simulate` end to end, its bad-input errors, crash handling, and the metrics."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES, FlightLog, read_flight_log
+from magnasketch.results.metrics import compute_metrics, spatial_metrics, strokes_from_trajectory
+from magnasketch.trajectory import TRAJECTORY_HEADER, Trajectory, write_trajectory
+
+
+def line_trajectory(n: int = 300, z: float = -0.002) -> Trajectory:
+    """3 s along x on the board at 3 cm/s, pen down."""
+    t = np.arange(n) * 0.01
+    x = np.zeros((n, 13))
+    x[:, 0] = -0.045 + 0.03 * t
+    x[:, 2] = z
+    x[:, 3] = 1.0
+    x[:, 7] = 0.03
+    return Trajectory(t, x, np.zeros((n, 3)), np.full((n, 4), 0.56))
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "magnasketch", "simulate", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_simulate_writes_log_ink_metrics(tmp_path: Path) -> None:
+    traj = tmp_path / "line.csv"
+    write_trajectory(line_trajectory(), traj)
+    out = tmp_path / "run"
+    r = run_cli(str(traj), "-o", str(out), "--seed", "1", "--noise", "none")
+    assert r.returncode == 0, r.stderr
+    assert "temporal error mean" in r.stdout
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("temporal_error_mean_m", "spatial_error_mean_m", "spatial_error_p95_m", "coverage",
+                "stray_ink_m", "max_tilt_deg", "min_motor", "max_motor", "flight_s"):  # fmt: skip
+        assert key in m
+    assert m["status"] == "ok"
+    assert set(m["temporal_error_mean_m"]) == {"x", "y", "z"}
+    assert 0.005 < m["temporal_error_mean_m"]["x"] < 0.05  # ~v/Kp lag of the stock PID
+    assert m["coverage"] > 0.6 and m["max_tilt_deg"] < 10
+    assert 0.3 < m["min_motor"] <= m["max_motor"] < 1.0
+    log = read_flight_log(out / "log.csv")
+    modes = set(log.col("mode").astype(int))
+    assert {MODES.index(k) for k in ("takeoff", "goto", "hold", "draw", "land")} <= modes
+    from PIL import Image
+
+    img = Image.open(out / "ink.png")
+    assert img.size[0] >= 0.40 / 0.0005  # board width at <= 0.5 mm per pixel
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("a,b\n1,2\n", "lacks column"),
+        (",".join(TRAJECTORY_HEADER) + "\n" + ",".join(["nan"] * 21) + "\n", "NaN"),
+        (
+            ",".join(TRAJECTORY_HEADER) + "\n"
+            + "\n".join(",".join([str(t)] + ["0"] * 3 + ["1"] + ["0"] * 16) for t in (0, 0.01, 0.05))
+            + "\n",
+            "uniformly",
+        ),
+        (
+            ",".join(TRAJECTORY_HEADER) + "\n"
+            + "\n".join(",".join([str(t), "5", "0", "0", "1"] + ["0"] * 16) for t in (0, 0.01, 0.02))
+            + "\n",
+            "flight volume",
+        ),
+    ],
+)  # fmt: skip
+def test_bad_trajectories_give_one_line_exit_2(tmp_path: Path, content: str, message: str) -> None:
+    from typer.testing import CliRunner
+
+    from magnasketch.cli import app
+    from magnasketch.errors import UserError
+
+    f = tmp_path / "bad.csv"
+    f.write_text(content)
+    res = CliRunner().invoke(app, ["simulate", str(f), "-o", str(tmp_path / "r")])
+    assert isinstance(res.exception, UserError)
+    assert message in str(res.exception) and "\n" not in str(res.exception)
+    assert not (tmp_path / "r" / "metrics.json").exists()
+
+
+def test_unknown_controller_exit_code_2_no_traceback(tmp_path: Path) -> None:
+    traj = tmp_path / "line.csv"
+    write_trajectory(line_trajectory(10), traj)
+    r = run_cli(str(traj), "-o", str(tmp_path / "r"), "--controller", "lqr")
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and "Traceback" not in r.stderr
+    assert "unknown controller" in r.stderr
+
+
+def test_crash_ends_run_with_status_and_keeps_log(tmp_path: Path) -> None:
+    from magnasketch.config import load_config
+    from magnasketch.sim.sequence import fly_lowlevel
+
+    cfg = load_config(overrides={"sim": {"crash_tilt_deg": 3.0}})  # any real manoeuvre "flips"
+    traj = line_trajectory()
+    traj.x[:, 0] += np.where(traj.t > 1.0, 0.15, 0.0)  # a 15 cm jump mid-drawing
+    res = fly_lowlevel(cfg, traj, tmp_path, noise="none")
+    assert res.status.startswith("crashed: flipped")
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["status"] == res.status
+    log = read_flight_log(tmp_path / "log.csv")
+    assert len(log.data) > 100 and (tmp_path / "ink.png").exists()
+
+
+def test_hl_baseline_flies_one_go_to_per_waypoint(tmp_path: Path) -> None:
+    from magnasketch.config import load_config
+    from magnasketch.reference import Reference
+    from magnasketch.sim.sequence import fly_hl_baseline
+
+    n = 200
+    pts = np.column_stack([np.linspace(-0.05, 0.05, n), np.zeros(n), np.zeros(n)])
+    z = np.zeros((n, 3))
+    ref = Reference(np.arange(n) * 0.01, pts, z, z, np.zeros(n), np.ones(n))
+    res = fly_hl_baseline(load_config(), ref, tmp_path, noise="none")
+    assert res.status == "ok"
+    log = read_flight_log(tmp_path / "log.csv")
+    draw = log.col("mode") == MODES.index("draw")
+    assert draw.sum() == n  # one row per waypoint, holding the waypoint sent
+    assert np.allclose(log.cols("sp_x", "sp_y")[draw], pts[:, :2], atol=1e-6)
+    # 0.1 m at 0.075 m/s: about 1.3 s of drawing
+    t = log.col("t")[draw]
+    assert t[-1] - t[0] == pytest.approx(0.1 / 0.075, abs=0.05)
+
+
+def _log(est: np.ndarray, sp: np.ndarray, tip: np.ndarray, ink: np.ndarray) -> FlightLog:
+    n = len(est)
+    d = np.full((n, len(FLIGHTLOG_HEADER)), np.nan)
+    c = {k: i for i, k in enumerate(FLIGHTLOG_HEADER)}
+    d[:, c["t"]] = np.arange(n) * 0.01
+    d[:, c["mode"]] = MODES.index("draw")
+    d[:, c["est_x"] : c["est_z"] + 1] = est
+    d[:, c["sp_x"] : c["sp_z"] + 1] = sp
+    d[:, c["tip_x"]], d[:, c["tip_y"]] = tip[:, 0], tip[:, 1]
+    d[:, c["ink"]] = ink
+    for k in ("m1", "m2", "m3", "m4"):
+        d[:, c[k]] = 0.6
+    d[:, c["roll_deg"]], d[:, c["pitch_deg"]] = 3.0, 4.0
+    return FlightLog(d)
+
+
+def test_metrics_known_values() -> None:
+    n = 101
+    x = np.linspace(0, 0.1, n)
+    sp = np.column_stack([x, np.zeros(n), np.zeros(n)])
+    est = sp + [0.01, -0.002, 0.001]
+    tip = np.column_stack([x, np.full(n, 0.001)])  # ink 1 mm off the stroke
+    ink = (x <= 0.05).astype(float)  # only the first half inked
+    m = compute_metrics(_log(est, sp, tip, ink), [sp[:, :2]])
+    assert m["temporal_error_mean_m"] == pytest.approx({"x": 0.01, "y": 0.002, "z": 0.001})
+    assert m["coverage"] == pytest.approx(0.5 + 0.002 / 0.1, abs=0.02)  # ink within 2 mm
+    assert m["stray_ink_m"] == 0.0
+    assert m["ink_to_stroke_mean_m"] == pytest.approx(0.001, abs=1e-6)
+    assert m["max_tilt_deg"] == pytest.approx(5.0, abs=0.01)  # acos(cos 3 cos 4)
+    assert m["min_motor"] == m["max_motor"] == pytest.approx(0.6)
+
+
+def test_spatial_stray_ink_and_strokes_from_trajectory() -> None:
+    stroke = np.array([[0.0, 0.0], [0.1, 0.0]])
+    stray = np.array([[0.0, 0.05], [0.03, 0.05]])  # 3 cm of ink drawn during a "pen-up"
+    m = spatial_metrics([stroke.copy(), stray], [stroke])
+    assert m["stray_ink_m"] == pytest.approx(0.03, abs=1e-3)
+    assert m["coverage"] == pytest.approx(1.0)
+    pos = np.array([[0, 0, 0], [0.01, 0, 0], [0.02, 0, 0.02], [0.03, 0, 0], [0.04, 0, 0]])
+    strokes = strokes_from_trajectory(pos.astype(float))
+    assert [len(s) for s in strokes] == [2, 2]
