@@ -24,6 +24,7 @@ from magnasketch.results.analyze import (
 )
 from magnasketch.results.tracking import (
     distance_to_segments,
+    distance_to_segments_brute,
     load_tracked,
     spatial_errors_m,
 )
@@ -161,9 +162,23 @@ def test_distance_to_segments_matches_dense_sampling() -> None:
     s = np.linspace(0, 1, 4001)[:, None, None]
     dense = (a[None] + s * (b - a)[None]).reshape(-1, 2)
     brute = np.sqrt(((pts[:, None] - dense[None]) ** 2).sum(-1)).min(1)
-    got = distance_to_segments(pts, a, b)
+    got = distance_to_segments_brute(pts, a, b)
     assert np.all(got <= brute + 1e-12)
     np.testing.assert_allclose(got, brute, atol=2e-3)
+
+
+@pytest.mark.parametrize("long_jump", [False, True])
+def test_pruned_distance_equals_brute_force(long_jump: bool) -> None:
+    """The KD-tree pruned search is exact: same answer as checking every segment."""
+    rng = np.random.default_rng(7)
+    path = np.cumsum(rng.normal(scale=0.002, size=(3000, 2)), axis=0)
+    if long_jump:
+        path[1500:] += 0.3  # one long segment in the middle
+    a, b = path[:-1], path[1:]
+    pts = path[rng.integers(0, len(path), 800)] + rng.normal(scale=0.01, size=(800, 2))
+    np.testing.assert_allclose(
+        distance_to_segments(pts, a, b), distance_to_segments_brute(pts, a, b), rtol=0, atol=1e-15
+    )
 
 
 def test_bad_inputs_raise_user_errors(tmp_path: Path) -> None:

@@ -116,11 +116,9 @@ def temporal_errors_m(tp: TrackedPath) -> np.ndarray:
     return tp.est - tp.ref
 
 
-def distance_to_segments(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(N,) distance from each of ``points`` (N, k) to the nearest segment ``a[i]``-``b[i]`` (M, k).
-
-    Exact; memory is bounded by processing the points in blocks.
-    """
+def distance_to_segments_brute(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N,) exact distance from each of ``points`` (N, k) to the nearest segment ``a[i]``-``b[i]``
+    (M, k), checking every pair (memory bounded by blocks of points). O(N M)."""
     points = np.asarray(points, float)
     if len(a) == 0:
         raise ValueError("no segments")
@@ -136,6 +134,46 @@ def distance_to_segments(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np
         d = ap - s[..., None] * ab[None]
         out[i : i + block] = np.sqrt(np.einsum("nmk,nmk->nm", d, d).min(axis=1))
     return out
+
+
+def _pair_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ab = b - a
+    len2 = np.einsum("ij,ij->i", ab, ab)
+    s = np.einsum("ij,ij->i", p - a, ab) / np.where(len2 > 0, len2, np.inf)
+    d = p - (a + np.clip(s, 0.0, 1.0)[:, None] * ab)
+    return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+
+def distance_to_segments(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N,) exact distance from each of ``points`` (N, k) to the nearest segment ``a[i]``-``b[i]``.
+
+    A KD-tree over segment midpoints bounds the answer (the midpoint lies on its segment), then only
+    segments whose midpoint is within that bound plus their half length are checked exactly. Falls
+    back to :func:`distance_to_segments_brute` when that would not prune (long segments).
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, float)
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if len(a) == 0:
+        raise ValueError("no segments")
+    if len(points) * len(a) <= 200_000:
+        return distance_to_segments_brute(points, a, b)
+    mid = (a + b) / 2
+    half = np.linalg.norm(b - a, axis=1) / 2
+    tree = cKDTree(mid)
+    ub, _ = tree.query(points)
+    # segment i can be nearer than ub only if |p - mid_i| <= ub + half_i <= ub + max(half)
+    cand = tree.query_ball_point(points, ub + half.max() + 1e-12)
+    counts = np.fromiter((len(c) for c in cand), int, len(cand))
+    if counts.sum() > 0.25 * len(points) * len(a):
+        return distance_to_segments_brute(points, a, b)
+    seg = np.fromiter((j for c in cand for j in c), int, int(counts.sum()))
+    row = np.repeat(np.arange(len(points)), counts)
+    d = _pair_distance(points[row], a[seg], b[seg])
+    out = np.full(len(points), np.inf)
+    np.minimum.at(out, row, d)
+    return np.minimum(out, ub)
 
 
 def distance_to_polylines(points: np.ndarray, polylines: list[np.ndarray]) -> np.ndarray:
