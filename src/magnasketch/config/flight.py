@@ -50,4 +50,7 @@ class FlightConfig:
     landed_height_m: float = fld(0.03, "m", "landed when this close above the take-off height")
     min_dt_s: float = fld(0.005, "s", "refuse trajectories sampled faster than this")
     max_dt_s: float = fld(0.05, "s", "refuse trajectories sampled slower than this")
+    realtime_priority: int = fld(
+        0, "", "SCHED_FIFO priority (1-99) for the link's threads, 0 = normal (needs root)"
+    )
     max_late_s: float = fld(0.05, "s", "skip setpoints that are this late rather than burst them")

@@ -133,6 +133,7 @@ class LogService:
                 return
             values = log_values(srv.vehicle, srv.board, srv.airborne())
             ms = int(t * 1000) & 0xFFFFFF
+            client = srv._client  # the blocks belong to this client, even if another connects now
             for bid, b in due:
                 payload = bytes([bid, ms & 0xFF, (ms >> 8) & 0xFF, ms >> 16])
                 for idx, fetch in b.vars:
@@ -142,7 +143,7 @@ class LogService:
                 if b.next_s < t:  # fell behind: do not burst
                     b.next_s = t + b.period_s
         for payload in out:
-            srv.send(PORT_LOG, 2, payload, droppable=True)
+            srv.send(PORT_LOG, 2, payload, droppable=True, to=client)
 
 
 class ParamService:

@@ -154,22 +154,31 @@ class VirtualCrazyflieServer:
         return float(self.vehicle.t)
 
     # ----- transport -----
-    def send(self, port: int, channel: int, data: bytes, droppable: bool = False) -> None:
+    def send(
+        self,
+        port: int,
+        channel: int,
+        data: bytes,
+        droppable: bool = False,
+        to: tuple[str, int] | None = None,
+    ) -> None:
         """Send one packet to the client (after the configured delay; maybe dropped)."""
         if droppable and self.drop > 0 and self._rng.random() < self.drop:
             self.dropped += 1
             return
         pkt = bytes([header(port, channel)]) + bytes(data)
+        addr = to or self._client
         if self.delay_s > 0:
-            self._schedule(self.delay_s, lambda: self._sendto(pkt))
+            self._schedule(self.delay_s, lambda: self._sendto(pkt, addr))
         else:
-            self._sendto(pkt)
+            self._sendto(pkt, addr)
 
-    def _sendto(self, pkt: bytes) -> None:
-        if self._client is None:
+    def _sendto(self, pkt: bytes, addr: tuple[str, int] | None = None) -> None:
+        addr = addr or self._client
+        if addr is None:
             return
         try:
-            self._sock.sendto(pkt, self._client)
+            self._sock.sendto(pkt, addr)
             self.packets_out += 1
         except OSError:
             pass
@@ -190,7 +199,10 @@ class VirtualCrazyflieServer:
                 continue
             if not pkt:
                 continue
-            self._client = addr
+            if addr != self._client:
+                with self._lock:
+                    self.log.blocks.clear()  # a new client: the old one's log blocks end
+                    self._client = addr
             self.packets_in += 1
             if self.delay_s > 0:
                 self._schedule(self.delay_s, lambda p=pkt: self._handle(p))

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import logging
 import math
+import os
+import sys
 import threading
 import time
 from typing import Any
@@ -22,6 +24,9 @@ from magnasketch.errors import UserError
 from magnasketch.flight.backend import Telemetry, telemetry_row
 from magnasketch.flight.board import BoardPose
 from magnasketch.flight.pacing import sleep_until
+
+SWITCH_INTERVAL_S = 0.0005
+"""Python thread switch interval (s) while connected."""
 
 LOG_BLOCKS: list[list[str]] = [
     [f"stateEstimate.{a}" for a in ("x", "y", "z", "vx", "vy", "vz")],
@@ -52,6 +57,8 @@ class CflibBackend:
         self._t_pos: float | None = None
         self._link_err: str | None = None
         self._logs: list[Any] = []
+        self._switch: float | None = None
+        self._rt = False
 
     # ----- link -----
     def connect(self) -> None:
@@ -60,6 +67,7 @@ class CflibBackend:
         from cflib.crazyflie import Crazyflie
 
         logging.getLogger("cflib.crazyflie.toccache").setLevel(logging.ERROR)
+        self._raise_priority()
         cflib.crtp.init_drivers()
         cf = Crazyflie(rw_cache=None)
         ready, failed = threading.Event(), threading.Event()
@@ -86,6 +94,21 @@ class CflibBackend:
         names = {f"{g}.{n}" for g, d in cf.param.toc.toc.items() for n in d}
         self.virtual = "sim.virtual" in names
         self._start_logs()
+        # cflib's threads hold the GIL up to the switch interval (5 ms by default) when the
+        # setpoint loop wakes up; a short interval keeps the setpoint jitter well under 1 ms
+        self._switch = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
+
+    def _raise_priority(self) -> None:
+        """Real-time scheduling for this thread and the cflib threads it starts (best effort)."""
+        prio = self.cfg.flight.realtime_priority
+        if prio <= 0 or not hasattr(os, "sched_setscheduler"):
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            self._rt = True
+        except (PermissionError, OSError) as e:
+            logging.getLogger(__name__).warning("real-time priority not granted: %s", e)
 
     def _start_logs(self) -> None:
         from cflib.crazyflie.log import LogConfig
@@ -118,6 +141,12 @@ class CflibBackend:
         if cf is None:
             return
         self.cf = None
+        if self._switch is not None:
+            sys.setswitchinterval(self._switch)
+            self._switch = None
+        if self._rt:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+            self._rt = False
         link = cf.link
         cf.link = None
         if link is not None:

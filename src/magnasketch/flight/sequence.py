@@ -25,6 +25,7 @@ import numpy as np
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.flight.backend import Backend, LinkLost, Telemetry
+from magnasketch.flight.logthread import ThreadedLogWriter
 from magnasketch.flight.pacing import PacingStats, pacing_stats
 from magnasketch.flight.safety import (
     FlightMonitor,
@@ -33,7 +34,7 @@ from magnasketch.flight.safety import (
     check_trajectory,
     estimator_settled,
 )
-from magnasketch.flightlog import MODES, FlightLogWriter
+from magnasketch.flightlog import MODES
 from magnasketch.trajectory import Trajectory
 
 CONTROLLERS = {"pid": 1, "mellinger": 2}
@@ -94,7 +95,7 @@ class FlightSequence:
         self._airborne = False
         self._t0 = 0.0
         self._next = 0.0
-        self._log: FlightLogWriter | None = None
+        self._log: ThreadedLogWriter | None = None
         self.result = FlightResult(status="idle")
         self._send_times: list[float] = []
         self._start = np.zeros(3)
@@ -111,7 +112,7 @@ class FlightSequence:
         plan = check_trajectory(self.traj, self.cfg, self.b.board)
         self.result.plan = plan
         self.b.connect()
-        self._log = FlightLogWriter(self.log_path)
+        self._log = ThreadedLogWriter(self.log_path)
         try:
             self._fly()
             self.result.status = "landed" if self._abort_reason is None else "aborted"
