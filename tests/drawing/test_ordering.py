@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -94,3 +95,34 @@ def test_kdtree_greedy_matches_the_dense_kernel() -> None:
     a = _kernels.greedy_order(starts, ends, p0)
     b = _greedy_kdtree(starts, ends, p0)
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+def test_or_opt_delta_matches_the_travel_it_saves() -> None:
+    from magnasketch.drawing import _kernels
+
+    rng = np.random.default_rng(11)
+    n = 12
+    p0 = np.array([0.0, 0.0])
+
+    def travel(A, B):
+        return np.linalg.norm(A[0] - p0) + np.linalg.norm(A[1:] - B[:-1], axis=1).sum()
+
+    for _ in range(300):
+        A, B = rng.uniform(-1, 1, (n, 2)), rng.uniform(-1, 1, (n, 2))
+        ids, flipped, pos = np.arange(n), np.zeros(n, bool), np.arange(n)
+        L = int(rng.integers(1, 4))
+        i = int(rng.integers(0, n - L + 1))
+        j = int(rng.choice([j for j in range(-1, n) if not i - 1 <= j <= i + L - 1]))
+        rev = bool(rng.integers(0, 2))
+        before = travel(A, B)
+        delta = _kernels.or_delta(A, B, p0, n, i, L, j, rev)
+        blocks = [(A[k].copy(), B[k].copy()) for k in range(i, i + L)]
+        _kernels.or_apply(A, B, ids, flipped, pos, i, L, j, rev)
+        assert travel(A, B) - before == pytest.approx(delta, abs=1e-9)
+        # the block is contiguous where it went, in the requested direction
+        at = int(pos[i])
+        if rev:
+            assert np.allclose(A[at], blocks[0][1]) and pos[i + L - 1] == at - L + 1
+        else:
+            assert np.allclose(A[at], blocks[0][0]) and pos[i + L - 1] == at + L - 1
+        assert sorted(ids.tolist()) == list(range(n))

@@ -11,6 +11,9 @@ import numpy as np
 from numba import njit
 
 
+OR_OPT_WINDOW = 1000  # Or-opt moves cost O(distance moved): keep them local in the order
+
+
 @njit(cache=True)
 def _d(ax: float, ay: float, bx: float, by: float) -> float:
     return np.sqrt((ax - bx) ** 2 + (ay - by) ** 2)
@@ -91,8 +94,79 @@ def _reverse(A, B, ids, flipped, pos, lo, hi):  # pragma: no cover
 
 
 @njit(cache=True)
+def or_delta(A, B, p0, n, i, L, j, rev):  # pragma: no cover
+    """Change in pen-up travel from moving block [i, i+L) to just after position j
+    (j = -1: to the front), drawn backwards when ``rev``."""
+    e = i + L - 1
+    if i > 0:
+        px, py = B[i - 1, 0], B[i - 1, 1]
+    else:
+        px, py = p0[0], p0[1]
+    old = _d(px, py, A[i, 0], A[i, 1])
+    new = 0.0
+    if e + 1 < n:
+        old += _d(B[e, 0], B[e, 1], A[e + 1, 0], A[e + 1, 1])
+        new += _d(px, py, A[e + 1, 0], A[e + 1, 1])
+    if rev:
+        sx, sy, ex, ey = B[e, 0], B[e, 1], A[i, 0], A[i, 1]
+    else:
+        sx, sy, ex, ey = A[i, 0], A[i, 1], B[e, 0], B[e, 1]
+    if j >= 0:
+        qx, qy = B[j, 0], B[j, 1]
+    else:
+        qx, qy = p0[0], p0[1]
+    new += _d(qx, qy, sx, sy)
+    if j + 1 < n:
+        old += _d(qx, qy, A[j + 1, 0], A[j + 1, 1])
+        new += _d(ex, ey, A[j + 1, 0], A[j + 1, 1])
+    return new - old
+
+
+@njit(cache=True)
+def or_apply(A, B, ids, flipped, pos, i, L, j, rev):  # pragma: no cover
+    """Move block [i, i+L) to just after position j (outside the block), as three reversals."""
+    e = i + L - 1
+    if j > e:
+        _reverse(A, B, ids, flipped, pos, i, j)
+        _reverse(A, B, ids, flipped, pos, i, j - L)
+        if not rev:
+            _reverse(A, B, ids, flipped, pos, j - L + 1, j)
+    else:
+        _reverse(A, B, ids, flipped, pos, j + 1, e)
+        _reverse(A, B, ids, flipped, pos, j + L + 1, e)
+        if not rev:
+            _reverse(A, B, ids, flipped, pos, j + 1, j + L)
+
+
+@njit(cache=True)
+def _or_opt_at(A, B, ids, flipped, pos, p0, cand, i, n):  # pragma: no cover
+    m = cand.shape[1]
+    for L in range(1, 4):
+        e = i + L - 1
+        if e >= n:
+            break
+        for side in range(2):
+            s = ids[i] if side == 0 else ids[e]
+            for k in range(m):
+                c = cand[s, k]
+                if c < 0:
+                    continue
+                pc = pos[c]
+                for jj in range(2):
+                    j = pc - jj
+                    if (j >= i - 1 and j <= e) or abs(j - i) > OR_OPT_WINDOW:
+                        continue
+                    for r in range(2):
+                        if or_delta(A, B, p0, n, i, L, j, r == 1) < -1e-12:
+                            or_apply(A, B, ids, flipped, pos, i, L, j, r == 1)
+                            return True
+    return False
+
+
+@njit(cache=True)
 def two_opt(A, B, ids, flipped, p0, cand, cand0, max_passes):  # pragma: no cover
-    """Improve an order in place with block reversals between neighbouring strokes.
+    """Improve an order in place: 2-opt block reversals and Or-opt moves (a run of 1-3
+    strokes moved elsewhere, either way round) between spatial neighbours.
 
     ``cand[s]`` lists stroke ids near stroke ``s`` (-1 = none), ``cand0`` those near ``p0``.
     Returns the number of passes made.
@@ -132,4 +206,6 @@ def two_opt(A, B, ids, flipped, p0, cand, cand0, max_passes):  # pragma: no cove
                             improved = True
                             done = True
                             break
+            if _or_opt_at(A, B, ids, flipped, pos, p0, cand, i, n):
+                improved = True
     return passes
