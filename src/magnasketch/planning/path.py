@@ -144,14 +144,14 @@ def rounded_path(points: np.ndarray, deviation_m: float) -> Path:
     u = d / seg_len[:, None]
     n_v = len(p)
     turn = np.zeros(n_v)
+    turn[1:-1] = np.arccos(np.clip(np.einsum("ij,ij->i", u[:-1], u[1:]), -1.0, 1.0))
+    turn[turn < 1e-9] = 0.0
+    half = np.cos(turn / 2)  # sine of half the interior angle
     want = np.zeros(n_v)  # tangent length each vertex's deviation allows
-    for j in range(1, n_v - 1):
-        alpha = float(np.arccos(np.clip(u[j - 1] @ u[j], -1.0, 1.0)))
-        if alpha < 1e-9:
-            continue
-        half = np.cos(alpha / 2)  # sine of half the interior angle
-        turn[j] = alpha
-        want[j] = deviation_m * half / (1.0 - half) * np.tan(alpha / 2) if half < 1 else np.inf
+    bend = (turn > 0) & (deviation_m > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):  # tiny turns: cos = 1, unlimited arc
+        w = deviation_m * half[bend] / (1.0 - half[bend]) * np.tan(turn[bend] / 2)
+    want[bend] = np.where(np.isnan(w), np.inf, w)
     # A segment is shared by the arcs at its two ends: each gets what it wants if the other
     # leaves room, and at least half of it.
     tangent_len = np.zeros(n_v)

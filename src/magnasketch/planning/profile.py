@@ -16,6 +16,7 @@ the path turns without an arc (a corner left sharp) the profile comes to a full 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import sqrt
 
 import numpy as np
 
@@ -55,27 +56,19 @@ def cell_grid(
     per-primitive ``v_max``), and the nodes where the tangent turns without an arc (the motion
     must stop there). Each primitive gets at least two cells, so no cell lies between two stops.
     """
-    nodes = [np.array([0.0])]
-    kappa, vcap, stops = [], [], []
-    count = 0
-    start_tan, end_tan = path.end_tangents()
-    prev_tan = None
-    for s0, length, k, vm, t0, t1 in zip(
-        path.s0, path.length, path.curvature, v_max, start_tan, end_tan, strict=True
-    ):
-        if length <= 0:
-            continue
-        if prev_tan is not None and prev_tan @ t0 < 1 - 1e-9:
-            stops.append(count)
-        prev_tan = t1
-        n = max(2, int(np.ceil(length / grid_step_m)))
-        nodes.append(s0 + length * np.arange(1, n + 1) / n)
-        kappa.append(np.full(n, k))
-        vcap.append(np.full(n, vm))
-        count += n
-    if not kappa:
+    keep = path.length > 0
+    if not keep.any():
         return np.array([0.0, 0.0, 0.0]), np.zeros(2), np.full(2, float(np.min(v_max))), []
-    return np.concatenate(nodes), np.concatenate(kappa), np.concatenate(vcap), stops
+    start_tan, end_tan = path.end_tangents()
+    s0, length = path.s0[keep], path.length[keep]
+    n = np.maximum(2, np.ceil(length / grid_step_m).astype(int))
+    first = np.concatenate([[0], np.cumsum(n)[:-1]])  # first cell of each primitive
+    owner = np.repeat(np.arange(len(n)), n)
+    frac = (np.arange(n.sum()) - first[owner] + 1) / n[owner]
+    s = np.concatenate([[0.0], s0[owner] + length[owner] * frac])
+    turns = np.einsum("ij,ij->i", end_tan[keep][:-1], start_tan[keep][1:]) < 1 - 1e-9
+    stops = first[1:][turns].tolist()
+    return s, path.curvature[keep][owner], np.asarray(v_max)[keep][owner], stops
 
 
 def plan_speed(
@@ -102,25 +95,35 @@ def plan_speed(
     vlim[:-1] = np.minimum(vlim[:-1], v_cell)
     vlim[1:] = np.minimum(vlim[1:], v_cell)
     vlim[[0, -1, *stops]] = 0.0
-    v = vlim.copy()
-    a2 = a_max * a_max
-    # Forward pass: accelerate as hard as the cell's limit allows.
-    v[0] = 0.0
-    for i in range(n - 1):
-        v_up = min(vlim[i + 1], np.sqrt(v[i] ** 2 + 2 * a_max * ds[i]))
-        lat = v_up * v_up * kap[i]
-        a_t = np.sqrt(max(a2 - lat * lat, 0.0))
-        v[i + 1] = min(vlim[i + 1], np.sqrt(v[i] ** 2 + 2 * a_t * ds[i]))
-    # Backward pass: brake as late as possible.
-    v[-1] = 0.0
-    for i in range(n - 2, -1, -1):
-        v_up = min(v[i], np.sqrt(v[i + 1] ** 2 + 2 * a_max * ds[i]))
-        lat = v_up * v_up * kap[i]
-        a_t = np.sqrt(max(a2 - lat * lat, 0.0))
-        v[i] = min(v[i], np.sqrt(v[i + 1] ** 2 + 2 * a_t * ds[i]))
+    v = _passes(vlim.tolist(), ds.tolist(), kap.tolist(), float(a_max))
     vsum = v[:-1] + v[1:]
     with np.errstate(divide="ignore", invalid="ignore"):
         dt = np.where(vsum > 0, 2 * ds / vsum, 0.0)
         a = np.where(ds > 0, (v[1:] ** 2 - v[:-1] ** 2) / (2 * ds), 0.0)
     t = np.concatenate([[0.0], np.cumsum(dt)])
     return SpeedProfile(s=s, v=v, t=t, a=a)
+
+
+def _passes(vlim: list[float], ds: list[float], kap: list[float], a_max: float) -> np.ndarray:
+    """Forward (accelerate as hard as allowed) then backward (brake as late as allowed) pass.
+
+    Plain floats and math.sqrt: this loop is the planner's hot spot.
+    """
+    n = len(vlim)
+    v = list(vlim)
+    a2 = a_max * a_max
+    v[0] = 0.0
+    for i in range(n - 1):
+        vi2 = v[i] * v[i]
+        v_up = min(vlim[i + 1], sqrt(vi2 + 2 * a_max * ds[i]))
+        lat = v_up * v_up * kap[i]
+        a_t = sqrt(max(a2 - lat * lat, 0.0))
+        v[i + 1] = min(vlim[i + 1], sqrt(vi2 + 2 * a_t * ds[i]))
+    v[-1] = 0.0
+    for i in range(n - 2, -1, -1):
+        vn2 = v[i + 1] * v[i + 1]
+        v_up = min(v[i], sqrt(vn2 + 2 * a_max * ds[i]))
+        lat = v_up * v_up * kap[i]
+        a_t = sqrt(max(a2 - lat * lat, 0.0))
+        v[i] = min(v[i], sqrt(vn2 + 2 * a_t * ds[i]))
+    return np.array(v)
