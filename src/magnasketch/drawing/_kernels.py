@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-
 OR_OPT_WINDOW = 1000  # Or-opt moves cost O(distance moved): keep them local in the order
 
 
