@@ -76,9 +76,10 @@ def plan(
 
 
 def plan_reference(
-    drawing: Drawing, cfg: Config, profile: str = "trapezoid", **overrides: Any
+    drawing: Drawing, cfg: Config, profile: str | None = None, **overrides: Any
 ) -> Reference:
-    """The timed reference for ``drawing`` (see :func:`plan`)."""
+    """The timed reference for ``drawing`` (see :func:`plan`; profile None = cfg.planning.profile,
+    'trapezoid' unless configured)."""
     return plan(drawing, cfg, profile, **overrides).reference
 
 

@@ -26,6 +26,7 @@ class PlanSummary:
     max_pen_down_speed_mps: float
     max_accel_mps2: float
     max_tilt_deg: float
+    max_jerk_mps3: float
     samples: int
 
     def as_dict(self) -> dict[str, float | int]:
@@ -41,7 +42,8 @@ class PlanSummary:
             f"strokes / lifts   {self.strokes:8d} / {self.lifts}",
             f"max speed         {self.max_speed_mps:8.3f} m/s "
             f"(pen down {self.max_pen_down_speed_mps:.3f} m/s)",
-            f"max acceleration  {self.max_accel_mps2:8.3f} m/s^2 (tilt ~{self.max_tilt_deg:.1f} deg)",
+            f"max acceleration  {self.max_accel_mps2:8.3f} m/s^2 (tilt ~{self.max_tilt_deg:.1f} deg, "
+            f"jerk {self.max_jerk_mps3:.3g} m/s^3)",
         ]
 
 
@@ -77,5 +79,8 @@ def summarize(ref: Reference) -> PlanSummary:
         max_pen_down_speed_mps=float(speed[down].max()) if down.any() else 0.0,
         max_accel_mps2=float(np.linalg.norm(ref.acc, axis=1).max()) if n else 0.0,
         max_tilt_deg=float(tilt.max()) if n else 0.0,
+        max_jerk_mps3=float(np.linalg.norm(np.diff(ref.acc, axis=0), axis=1).max() / dt)
+        if n > 1
+        else 0.0,
         samples=n,
     )
