@@ -1,11 +1,11 @@
 """Ordered strokes to a timed reference with pen lifts.
 
-Sequence (board frame, z = 0 is the stylus touching the board with the drone level):
-hover above the first stroke start at ``+lift_height`` for ``hold_s``, lower to ``-preload``,
-dwell, draw the stroke, lift, travel at lift height to above the next stroke start, lower,
-dwell, draw, ... lift after the last stroke and hover there for ``hold_s``. Every move starts
-and ends at rest; vertical moves are acceleration-limited, so velocity never steps.
-"""
+Sequence (board frame, z = 0 is the stylus touching the board with the drone level): hover
+above the first stroke start at ``+lift_height`` for ``hold_s``, lower to ``-preload``, dwell,
+draw the stroke, then one pen-up motion (lift, travel at lift height, lower onto the next
+start; see :mod:`magnasketch.planning.penup`), dwell, draw, ... lift after the last stroke and
+hover there for ``hold_s``. Strokes and pen-up motions start and end at rest and are
+acceleration-limited, so velocity never steps. Yaw is 0 throughout."""
 
 from __future__ import annotations
 
