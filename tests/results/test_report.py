@@ -110,3 +110,25 @@ def test_cli_report_and_replay_from_stage_files(tmp_path: Path) -> None:
     r = CliRunner().invoke(app, ["replay", str(log), "-o", str(tmp_path / "r.html")])
     assert r.exit_code == 0, r.output
     assert "MeshCat.Viewer" in (tmp_path / "r.html").read_text(encoding="utf-8")
+
+
+def test_control_effort_uses_the_models_hover_and_bounds(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import magnasketch.results.plots as plots
+    from magnasketch.config import load_config
+    from magnasketch.model.equilibrium import hover
+
+    m = load_config("cf21").model
+    _, traj = synth.synthetic_reference_and_trajectory()
+    seen: dict = {}
+    orig = plots.trajectory_figures
+
+    def spy(*a, **kw):
+        seen.update(kw)
+        return orig(*a, **kw)
+
+    monkeypatch.setattr(plots, "trajectory_figures", spy)
+    write_report(tmp_path, trajectory=traj, model=m)
+    assert seen["hover_u"] == pytest.approx(hover(m, z=0.3)[1][0])
+    assert seen["bounds"] == (m.u_min, m.u_max)

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from magnasketch.config.model import ModelParams
 from magnasketch.drawing.model import Drawing
 from magnasketch.fileio import atomic_write_text
 from magnasketch.flightlog import MODES, FlightLog
@@ -103,6 +104,7 @@ def write_report(
     ink_extent_m: tuple[float, float, float, float] | None = None,
     hover_u: float | None = None,
     u_bounds: tuple[float, float] | None = None,
+    model: ModelParams | None = None,
     title: str = "Magnasketch report",
     cfg: ResultsConfig = DEFAULT_RESULTS,
 ) -> Path:
@@ -110,7 +112,8 @@ def write_report(
 
     ``ink_extent_m`` = (xmin, xmax, ymin, ymax) of ``ink_png`` in the board frame (m); by default the
     image is taken from ``metrics["ink_extent_m"]`` if there, else to cover the whole board (the drawing's ``board_size_m``, else 0.40 x 0.30 m)
-    centred on the origin. ``hover_u``/``u_bounds`` mark the control-effort plot.
+    centred on the origin. ``hover_u``/``u_bounds`` mark the control-effort plot; given ``model``
+    instead, they are its free-air hover command and its ``u_min``/``u_max``.
     """
     from magnasketch.results import flight_plots as fp
     from magnasketch.results import plots
@@ -161,6 +164,11 @@ def write_report(
         sections.append(("replay", "3D replay", body))
 
     if trajectory is not None:
+        if model is not None:
+            from magnasketch.model.equilibrium import hover
+
+            hover_u = float(hover(model, z=0.3)[1][0]) if hover_u is None else hover_u
+            u_bounds = (model.u_min, model.u_max) if u_bounds is None else u_bounds
         figs = plots.trajectory_figures(
             trajectory, reference, strokes=strokes, board_size_m=board, hover_u=hover_u,
             bounds=u_bounds,
