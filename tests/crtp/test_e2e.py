@@ -165,3 +165,44 @@ def test_fly_refuses_bad_files_with_one_line(tmp_path, bad) -> None:  # noqa: AN
         path = tmp_path / bad
     p = subprocess.run([MAGNASKETCH, "fly", str(path), "--dry-run"], capture_output=True, text=True)
     assert p.returncode == 2 and p.stderr.startswith("error: ") and "Traceback" not in p.stderr
+
+
+def test_silent_link_is_reported_within_the_timeout(serve, tmp_path) -> None:  # noqa: ANN001
+    """Telemetry and setpoints vanish (server alive): lost link after ~1 s, log kept."""
+    cfg = fast_config()
+    v = VirtualCrazyflie(cfg, seed=5)
+    srv = serve(v)
+    backend = CflibBackend(srv.uri, cfg)
+    send = backend.send_full_state
+    t_silent: list[float] = []
+
+    def send_then_silence(*a) -> None:  # noqa: ANN002
+        send(*a)
+        if not t_silent and srv.record.count("full_state") >= 80:
+            srv.drop = 1.0  # every streamed setpoint and log packet is lost from now on
+            t_silent.append(time.monotonic())
+
+    backend.send_full_state = send_then_silence  # type: ignore[method-assign]
+    r = FlightSequence(backend, figure8(), cfg, tmp_path / "log.csv").run()
+    waited = time.monotonic() - t_silent[0]
+    assert r.status == "link_lost" and "no telemetry for 1 s" in r.reason
+    assert 0.9 < waited < 2.5
+    assert "hl_land" in srv.record.kinds()  # the best-effort landing request went out
+    assert srv.record.motors_off_in_air() == []
+    assert len(read_flight_log(tmp_path / "log.csv").data) > 100
+
+
+def test_dry_run_over_udp_checks_without_arming(serve, tmp_path) -> None:  # noqa: ANN001
+    from magnasketch.flight.standin import KinematicStandIn
+
+    traj_path = tmp_path / "f8.csv"
+    write_trajectory(figure8(), traj_path)
+    srv = serve(KinematicStandIn(fast_config()))
+    p = subprocess.run([MAGNASKETCH, "fly", str(traj_path), "--uri", srv.uri, "--dry-run"],
+                       capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    assert (
+        "max speed" in p.stdout and "battery 4.10 V" in p.stdout and "nothing was armed" in p.stdout
+    )
+    kinds = set(srv.record.kinds())
+    assert kinds == {"param"}  # no setpoint, no high-level command, not even a zero thrust

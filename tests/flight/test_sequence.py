@@ -167,3 +167,45 @@ def test_virtual_crazyflie_draws_the_figure8(tmp_path) -> None:  # noqa: ANN001
     assert log.col("ink")[draw].mean() > 0.5  # the stylus is on the board while drawing
     err = np.abs(log.cols("true_x", "true_y")[draw] - log.cols("sp_x", "sp_y")[draw]).mean(0)
     assert np.all(err < 0.06)  # the PID lags (cm), but tracks
+
+
+def test_mellinger_uses_the_feed_forward_and_tracks_better(tmp_path) -> None:  # noqa: ANN001
+    """The controller switch reaches the firmware; Mellinger uses velocity/acceleration (FACTS)."""
+    from magnasketch.sim.vehicle import VirtualCrazyflie
+
+    cfg = fast_config()
+    errs = {}
+    for c in ("pid", "mellinger"):
+        v = VirtualCrazyflie(cfg, seed=1, start_xy=(-0.1, -0.05))
+        r = FlightSequence(SimBackend(v), figure8(), cfg, tmp_path / f"{c}.csv", controller=c).run()
+        assert r.status == "landed" and v.controller == c
+        log = read_flight_log(tmp_path / f"{c}.csv")
+        d = log.col("mode") == MODES.index("draw")
+        errs[c] = np.abs(log.cols("true_x", "true_y")[d] - log.cols("sp_x", "sp_y")[d]).mean()
+    assert errs["mellinger"] < 0.5 * errs["pid"]
+
+
+def test_calibrate_board_fits_carried_corners(tmp_path) -> None:  # noqa: ANN001
+    import math
+
+    from magnasketch.config import load_config
+    from magnasketch.flight.board import BoardPose
+    from magnasketch.flight.calibrate import calibrate_board
+
+    cfg = load_config()
+    true = BoardPose((0.4, -0.2, 0.15), math.radians(20))
+    w, h = cfg.board.width_m / 2, cfg.board.height_m / 2
+    corners = iter(true.pos_to_world(np.array([[-w, -h, 0], [w, -h, 0], [w, h, 0], [-w, h, 0]])))
+    v = KinematicStandIn(cfg, noise="none")
+    v.advance = lambda dt: setattr(v, "t", v.t + dt)  # held by hand: no dynamics
+    backend = SimBackend(v)
+
+    def carry(*a, **k) -> None:  # noqa: ANN002, ANN003 - the user moves the drone, then Enter
+        v.pos = next(corners).copy()
+
+    out = tmp_path / "board.toml"
+    pose, res = calibrate_board("sim://", cfg, out, samples_s=0.2, prompt=carry,
+                                echo=lambda s: None, backend=backend)  # fmt: skip
+    assert res < 1e-6 and pose.yaw_rad == pytest.approx(true.yaw_rad, abs=1e-6)
+    cfg2 = load_config(toml_path=out)  # the written file is a valid --config
+    np.testing.assert_allclose(cfg2.flight.board_origin_m, true.origin_m, atol=1e-4)

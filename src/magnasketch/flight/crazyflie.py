@@ -25,6 +25,9 @@ from magnasketch.flight.backend import Telemetry, telemetry_row
 from magnasketch.flight.board import BoardPose
 from magnasketch.flight.pacing import sleep_until
 
+OPTIONAL_PARAMS = ("commander.enHighLevel",)
+"""Parameters newer firmware dropped (the high-level commander is always on there)."""
+
 SWITCH_INTERVAL_S = 0.0005
 """Python thread switch interval (s) while connected."""
 
@@ -200,6 +203,8 @@ class CflibBackend:
     def set_param(self, name: str, value: float) -> None:
         """Set a parameter and wait (2 s at most) for the drone to echo it."""
         group, _, short = name.partition(".")
+        if name in OPTIONAL_PARAMS and self.cf.param.toc.get_element(group, short) is None:
+            return
         done = threading.Event()
 
         def cb(n: str, v: str) -> None:
