@@ -66,14 +66,20 @@ def test_hidden_elements_skipped_and_text_reported(tmp_path: Path) -> None:
         '<circle cx="50" cy="50" r="10" visibility="hidden"/>'
         '<g style="display:none"><line x1="0" y1="0" x2="100" y2="100"/></g>'
         '<text x="10" y="50">Hello</text>'
+        '<image x="0" y="0" width="10" height="10" href="data:image/png;base64,AAAA"/>'
     )
     d, notes = load_drawing_notes(str(write(tmp_path / "h.svg", svg(body))), CFG)
     assert len(d.strokes) == 1
     assert any("<text>" in n and "not drawn" in n for n in notes)
+    assert any("<image>" in n for n in notes)
 
 
 def test_bundled_cat_example_draws(tmp_path: Path) -> None:
-    d = load_drawing(str(EXAMPLES / "cat.svg"), CFG)
+    d = load_drawing("example:cat", CFG)
+    same = load_drawing(str(EXAMPLES / "cat.svg"), CFG)
+    assert all(np.array_equal(a, b) for a, b in zip(d.strokes, same.strokes, strict=True))
+    with pytest.raises(UserError, match="unknown example"):
+        load_drawing("example:dog", CFG)
     assert 10 <= len(d.strokes) <= 30
     x0, y0, x1, y1 = d.bbox_m()
     assert y1 - y0 == pytest.approx(0.26, abs=1e-6)  # fills the drawable height

@@ -51,7 +51,7 @@ def strokes_cmd(
         ...,
         metavar="INPUT",
         help="SVG, PNG/JPEG, CSV of x,y points, text:Hello, shape:NAME[:k=v,...] "
-        "(figure8, circle, spiral, star, lissajous, rect), or a strokes.svg.",
+        "(figure8, circle, spiral, star, lissajous, rect), example:cat, or a strokes.svg.",
     ),
     output: Path = typer.Option(
         Path("strokes.svg"), "--output", "-o", help="strokes.svg to write."

@@ -113,16 +113,30 @@ class DrawOptions:
                 raise UserError(f"{name} must be a non-negative number of metres, got {v!r}")
 
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def example_path(name: str) -> Path:
+    """Path of a bundled example drawing, e.g. ``cat`` -> .../examples/cat.svg."""
+    found = sorted(p for p in EXAMPLES.glob("*") if p.stem == name and p.is_file())
+    if not found:
+        have = sorted({p.stem for p in EXAMPLES.glob("*.svg")})
+        raise UserError(f"unknown example {name!r}: choose one of {', '.join(have)}")
+    return found[0]
+
+
 def _kind(spec: str) -> tuple[str, Path | str]:
     if spec.startswith("text:"):
         return "text", spec[5:]
     if spec.startswith("shape:"):
         return "shape", spec[6:]
+    if spec.startswith("example:"):
+        spec = str(example_path(spec[8:]))
     p = Path(spec)
     if not p.exists():
         raise UserError(
-            f"input {spec!r} not found: give an SVG, PNG/JPEG or x,y CSV file, 'text:Hello' or "
-            "'shape:NAME' (figure8, circle, spiral, star, lissajous, rect)"
+            f"input {spec!r} not found: give an SVG, PNG/JPEG or x,y CSV file, 'text:Hello', "
+            "'example:cat' or 'shape:NAME' (figure8, circle, spiral, star, lissajous, rect)"
         )
     if p.is_dir():
         raise UserError(f"input {spec!r} is a folder: give a file")

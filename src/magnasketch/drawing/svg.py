@@ -88,12 +88,23 @@ def read_svg_polylines(
     root = safe_parse_xml(path, data)
     if root.tag not in ("svg", "{http://www.w3.org/2000/svg}svg"):
         raise UserError(f"{path} is XML but not an SVG (root element <{_local(root.tag)}>)")
-    n_text = sum(1 for el in root.iter() if isinstance(el.tag, str) and _local(el.tag) == "text")
+    tags: dict[str, int] = {}
+    for el in root.iter():
+        if isinstance(el.tag, str):
+            tags[_local(el.tag)] = tags.get(_local(el.tag), 0) + 1
+    n_text = tags.get("text", 0)
     if n_text:
         notes.append(
             f"{n_text} <text> element(s) not drawn: convert text to paths (Inkscape: Path > "
             "Object to Path) or use the text: input"
         )
+    if tags.get("image"):
+        notes.append(
+            f"{tags['image']} embedded <image> element(s) not drawn: give the image file itself "
+            "as INPUT to trace it"
+        )
+    if tags.get("clipPath") or tags.get("mask"):
+        notes.append("clip paths and masks are ignored: clipped shapes are drawn whole")
     page = _page_px(root)
     q = 1.0
     if page is not None:
