@@ -193,6 +193,12 @@ def test_bad_inputs_raise_user_errors(tmp_path: Path) -> None:
     with pytest.raises(UserError, match="no flight logs"):
         analyze([])
     assert parse_group("HL=a.csv, b.csv") == ("HL", [Path("a.csv"), Path("b.csv")])
+    for d in ("r1", "r2"):
+        write_log((tmp_path / d).mkdir() or tmp_path / d / "log.csv")
+    name, files = parse_group(f"runs={tmp_path}/r*/log.csv")
+    assert name == "runs" and [f.parent.name for f in files] == ["r1", "r2"]
+    with pytest.raises(UserError, match="no file matches"):
+        parse_group(f"x={tmp_path}/zz*/log.csv")
 
 
 def test_cli_table_csv_json(paper_dir: Path, tmp_path: Path) -> None:
@@ -219,3 +225,11 @@ def test_cli_bad_log_is_one_line_exit_2(tmp_path: Path) -> None:
     )
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and "nope.csv not found" in r.stderr
+
+
+def test_same_file_names_in_different_folders_are_told_apart(tmp_path: Path) -> None:
+    a = write_log((tmp_path / "a").mkdir() or tmp_path / "a" / "log.csv")
+    b = write_log((tmp_path / "b").mkdir() or tmp_path / "b" / "log.csv", offset=(0.0, 0.0, 0.0))
+    res = analyze([a, b, a])
+    assert [f.name for f in res.files] == [str(a), str(b)]
+    assert res.files[1].mean_abs_x_m == 0.0 and res.groups[0].name == "all"

@@ -9,6 +9,7 @@ is the sample SD (ddof = 1), which is what reproduces the paper's table.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 from collections.abc import Sequence
@@ -104,10 +105,23 @@ def group_metrics(name: str, files: Sequence[FileMetrics]) -> GroupMetrics:
 
 
 def parse_group(spec: str) -> tuple[str, list[Path]]:
-    """``NAME=a.csv,b.csv`` -> (NAME, [paths]); shell globs are expanded before we see them."""
+    """``NAME=a.csv,b.csv`` -> (NAME, [paths]). Items with ``*?[`` are globbed here (the shell
+    does not expand ``NAME=runs/*/log.csv``); a pattern matching nothing is an error."""
+    import glob
+
     name, sep, rest = spec.partition("=")
     name = name.strip()
-    files = [Path(x.strip()) for x in rest.split(",") if x.strip()]
+    files: list[Path] = []
+    for item in (x.strip() for x in rest.split(",")):
+        if not item:
+            continue
+        if any(c in item for c in "*?["):
+            hits = sorted(glob.glob(item))
+            if not hits:
+                raise UserError(f"--group {name}: no file matches {item!r}")
+            files += [Path(h) for h in hits]
+        else:
+            files.append(Path(item))
     if not sep or not name or not files:
         raise UserError(f"--group {spec!r}: write it as NAME=FILE1.csv,FILE2.csv")
     return name, files
@@ -128,10 +142,16 @@ def analyze(
     if not order:
         raise UserError("no flight logs given: pass LOG.csv files or --group NAME=FILES")
     cache: dict[Path, FileMetrics] = {}
+    given: dict[Path, Path] = {}
     for p in order:
         key = p.resolve()
         if key not in cache:
             cache[key] = file_metrics(load_tracked(p), cfg)
+            given[key] = p
+    names = [m.name for m in cache.values()]
+    for key, m in cache.items():
+        if names.count(m.name) > 1:  # out1/log.csv and out2/log.csv: show the path as given
+            cache[key] = dataclasses.replace(m, name=str(given[key]))
     files = tuple(cache.values())
     gm = [group_metrics(n, [cache[Path(p).resolve()] for p in fs]) for n, fs in groups]
     if not groups and len(files) > 1:
