@@ -114,7 +114,7 @@ def fly(
     vehicle = getattr(backend, "vehicle", None)
     if vehicle is not None:
         render_ink(vehicle, out / "ink.png")
-    write_metrics(out, traj, strokes)
+    write_metrics(out, traj, strokes, status=result.status)
     return result
 
 
@@ -148,33 +148,22 @@ def _json_default(o: Any) -> Any:
     return str(o)
 
 
-def write_metrics(out: Path, traj: Trajectory, strokes: list[np.ndarray] | None) -> bool:
+def write_metrics(
+    out: Path, traj: Trajectory, strokes: list[np.ndarray] | None, status: str = "ok"
+) -> bool:
     """metrics.json from the log, if the metrics module is available; returns whether written."""
     try:
-        from magnasketch.results.metrics import compute_metrics
+        from magnasketch.results.metrics import compute_metrics, strokes_from_trajectory
     except ImportError:
         return False
     from magnasketch.flightlog import read_flight_log
 
     log = read_flight_log(out / "log.csv")
     if strokes is None:
-        pen = traj.pos[:, 2] <= 0.002
-        strokes = _pen_down_runs(traj.pos, pen)
+        strokes = strokes_from_trajectory(traj.pos)
     try:
-        m = compute_metrics(log, strokes)
+        m = compute_metrics(log, strokes, status="ok" if status == "landed" else status)
     except Exception as e:  # noqa: BLE001 - metrics must not hide a flight's outcome
         m = {"error": f"metrics failed: {e}"}
     atomic_write_text(out / "metrics.json", json.dumps(m, indent=2, default=_json_default) + "\n")
     return True
-
-
-def _pen_down_runs(pos: np.ndarray, pen: np.ndarray) -> list[np.ndarray]:
-    runs, start = [], None
-    for i, p in enumerate([*pen, False]):
-        if p and start is None:
-            start = i
-        elif not p and start is not None:
-            if i - start > 1:
-                runs.append(pos[start:i, :2].copy())
-            start = None
-    return runs
