@@ -6,6 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from PIL import Image
 from scipy.spatial import cKDTree
 from skimage.morphology import skeletonize
@@ -170,3 +173,30 @@ def test_jpeg_and_lee_skeleton(tmp_path: Path) -> None:
     for method in ("zhang", "lee"):
         (s,) = _strokes(p, skeleton=method)
         assert np.ptp(s[:, 0]) == pytest.approx(0.160, abs=0.012)
+
+
+@settings(max_examples=120, deadline=None)
+@given(
+    st.integers(8, 40).flatmap(
+        lambda n: arrays(np.bool_, (n, n), elements=st.booleans(), fill=st.just(False))
+    ),
+    st.integers(0, 2),
+)
+def test_fuzzed_masks_cover_the_skeleton_without_redrawing(mask: np.ndarray, grow: int) -> None:
+    from scipy import ndimage
+
+    ink = ndimage.binary_dilation(mask, iterations=grow) if grow else mask
+    try:
+        strokes = mask_strokes(ink, min_blob_px=1, smooth_px=0.0)
+    except UserError:
+        assert not ink.any()
+        return
+    skel = skeletonize(ink)
+    ys, xs = np.nonzero(skel)
+    P = np.column_stack([xs, ys]).astype(float)
+    pairs = cKDTree(P).query_pairs(1.5, output_type="ndarray")
+    chain = np.linalg.norm(P[pairs[:, 0]] - P[pairs[:, 1]], axis=1).sum() if len(pairs) else 0.0
+    drawn = total_length(strokes)
+    assert all(np.isfinite(s).all() and len(s) >= 2 for s in strokes)
+    # every skeleton adjacency at most once, plus the junction centroid detours
+    assert drawn <= chain + 2.0 * len(strokes) + 2.0 * len(P) ** 0.5 + 1e-9
