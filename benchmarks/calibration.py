@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from magnasketch.config import iter_fields, load_config
+from magnasketch.flightlog import MODES, read_flight_log
 from magnasketch.reference import Reference, read_reference
 from magnasketch.sim.sequence import fly_hl_baseline, fly_lowlevel
 from magnasketch.trajectory import read_trajectory
@@ -38,11 +39,21 @@ CASES = [
 ]  # fmt: skip
 
 
-def real_errors(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(mean |error| per axis (m), references (N, 3) in the log frame)."""
+def real_errors(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mean |error| per axis (m), estimates (N, 3), references (N, 3)) in the log frame."""
     d = np.genfromtxt(path, delimiter=",", names=True)
     a = np.column_stack([d[n] for n in d.dtype.names])
-    return np.abs(a[:, 3:6]).mean(axis=0), a[:, 0:3] - a[:, 3:6]
+    return np.abs(a[:, 3:6]).mean(axis=0), a[:, 0:3], a[:, 0:3] - a[:, 3:6]
+
+
+def spatial_mean(est: np.ndarray, ref: np.ndarray) -> float:
+    """Mean xy distance from each estimate to the reference polyline (m), like the README's."""
+    from scipy.spatial import cKDTree
+
+    from magnasketch.results.metrics import _densify
+
+    pts, _ = _densify(ref[:, :2], 0.0002)
+    return float(cKDTree(pts).query(est[:, :2])[0].mean())
 
 
 def reference_from_points(pts: np.ndarray) -> Reference:
@@ -68,14 +79,18 @@ def main() -> None:
     print(f"  model: mass {cfg.model.mass_kg:.5f} kg, contact {cfg.model.contact}, "
           f"magnet {cfg.model.magnet_pull_N} N, mu {cfg.model.friction_mu}")  # fmt: skip
     print()
-    hdr = f"{'case':24s} {'real x/y/z (cm)':>20s} {'sim x/y/z (cm)':>20s} {'sim/real':>18s}"
+    hdr = (
+        f"{'case':22s} {'real x/y/z (cm)':>16s} {'sim x/y/z (cm)':>16s} {'sim/real':>15s}"
+        f" {'spatial real/sim (mm)':>22s}"
+    )
     print(hdr)
     print("-" * len(hdr))
     worst = 0.0
     t0 = time.time()
     for name, kind, inp, real in CASES:
-        r_err, refs = real_errors(PAPER / real)
-        sims = []
+        r_err, r_est, refs = real_errors(PAPER / real)
+        r_sp = spatial_mean(r_est, refs)
+        sims, spat = [], []
         for seed in range(args.seeds):
             with tempfile.TemporaryDirectory() as tmp:
                 if kind == "ll":
@@ -83,11 +98,14 @@ def main() -> None:
                 else:
                     if inp is not None:
                         ref = read_reference(PAPER / inp)
-                    else:  # waypoints not released: the logged references, board frame
-                        pts = refs - refs[0] + np.array([0.0, 0.0, 0.0])
-                        pts[:, 2] = refs[:, 2] - refs[0, 2]
-                        ref = reference_from_points(pts)
+                    else:  # waypoints not released: the logged references, moved to the board
+                        ref = reference_from_points(refs - refs[0])
                     res = fly_hl_baseline(cfg, ref, tmp, seed=seed)
+                log = read_flight_log(Path(tmp) / "log.csv")
+            draw = log.col("mode") == MODES.index("draw")
+            spat.append(
+                spatial_mean(log.cols("est_x", "est_y")[draw], log.cols("sp_x", "sp_y")[draw])
+            )
             te = res.metrics["temporal_error_mean_m"]
             assert isinstance(te, dict)
             sims.append([te["x"], te["y"], te["z"]])
@@ -95,10 +113,16 @@ def main() -> None:
         ratio = s / r_err
         worst = max(worst, float(np.max(np.abs(ratio - 1))))
         f = lambda v: "/".join(f"{100 * x:.2f}" for x in v)  # noqa: E731
-        print(f"{name:24s} {f(r_err):>20s} {f(s):>20s} {'/'.join(f'{x:.2f}' for x in ratio):>18s}")
+        sp = f"{1000 * r_sp:.1f} / {1000 * np.mean(spat):.1f}"
+        print(
+            f"{name:22s} {f(r_err):>16s} {f(s):>16s} {'/'.join(f'{x:.2f}' for x in ratio):>15s}"
+            f" {sp:>22s}"
+        )
     print()
-    print(f"worst per-axis deviation |sim/real - 1| = {worst:.2f} (target <= 0.35); "
-          f"{args.seeds} seed(s) per case, {time.time() - t0:.0f} s")  # fmt: skip
+    print(
+        f"worst per-axis deviation |sim/real - 1| = {worst:.2f} (target <= 0.35); "
+        f"{args.seeds} seed(s) per case, {time.time() - t0:.0f} s"
+    )
 
 
 if __name__ == "__main__":
