@@ -165,3 +165,15 @@ def test_fuzzed_point_csvs_give_a_drawing_or_a_user_error(tmp_path: Path, body: 
         assert "\n" not in str(e)
         return
     assert all(np.isfinite(s).all() for s in d.strokes)
+
+
+def test_min_length_drops_the_dot_and_simplify_reduces_points() -> None:
+    full = load_drawing("text:i", CFG)
+    d, notes = load_drawing_notes("text:i", CFG, min_stroke_length_m=0.1)
+    assert len(d.strokes) == len(full.strokes) - 1 and "dropped 1" in notes[0]
+    with pytest.raises(UserError, match="shorter than"):
+        load_drawing("text:i", CFG, min_stroke_length_m=5.0)
+    fine = load_drawing("shape:circle", CFG)
+    coarse = load_drawing("shape:circle", CFG, simplify_tolerance_m=0.0005)
+    assert len(coarse.strokes[0]) < len(fine.strokes[0]) / 5
+    assert coarse.pen_down_m == pytest.approx(fine.pen_down_m, rel=0.01)
