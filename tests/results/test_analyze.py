@@ -233,3 +233,13 @@ def test_same_file_names_in_different_folders_are_told_apart(tmp_path: Path) -> 
     res = analyze([a, b, a])
     assert [f.name for f in res.files] == [str(a), str(b)]
     assert res.files[1].mean_abs_x_m == 0.0 and res.groups[0].name == "all"
+
+
+def test_cli_analysis_report_has_a_section_per_flight(paper_dir: Path, tmp_path: Path) -> None:
+    logs = paper_dir / "flight_logs"
+    args = [str(logs / "hl_commander/results_f8.csv"), str(write_log(tmp_path / "ours.csv"))]
+    r = CliRunner().invoke(app, ["analyze", *args, "--report", str(tmp_path / "rep")])
+    assert r.exit_code == 0, r.output
+    page = (tmp_path / "rep" / "report.html").read_text(encoding="utf-8")
+    assert page.count("<section") == 3 and page.count("data:image/png;base64,") == 6
+    assert "2.71" in page and "results_f8.csv" in page and "ours.csv" in page

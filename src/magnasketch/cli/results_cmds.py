@@ -21,6 +21,9 @@ def analyze_cmd(
     json_out: bool = typer.Option(
         False, "--json", help="Print JSON (metres) instead of the table."
     ),
+    report: Path | None = typer.Option(
+        None, "--report", help="Also write DIR/report.html with each flight's path and errors."
+    ),
 ) -> None:
     """Mean absolute x/y/z error per log (cm) and per group (mean +- SD), plus spatial error (mm)."""
     from magnasketch.fileio import atomic_write_text
@@ -36,12 +39,18 @@ def analyze_cmd(
     result = analyze(logs or [], groups)
     if csv_out is not None:
         atomic_write_text(csv_out, to_csv_text(result))
+    page = None
+    if report is not None:
+        from magnasketch.results.analysis_report import write_analysis_report
+
+        page = write_analysis_report(report, result)
     if json_out:
         typer.echo(to_json_text(result))
     else:
         typer.echo(format_table(result), nl=False)
-        if csv_out is not None:
-            typer.echo(f"wrote {csv_out}")
+        for written in (csv_out, page):
+            if written is not None:
+                typer.echo(f"wrote {written}")
 
 
 def _strokes(path: Path | None):  # -> Drawing | None

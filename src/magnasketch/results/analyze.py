@@ -63,6 +63,8 @@ class Analysis:
     files: tuple[FileMetrics, ...]
     groups: tuple[GroupMetrics, ...]
     percentile: float
+    tracks: tuple[TrackedPath, ...] = ()
+    """The scored rows of each file, in the order of ``files`` (for plots)."""
 
 
 def file_metrics(tp: TrackedPath, cfg: ResultsConfig = DEFAULT_RESULTS) -> FileMetrics:
@@ -143,10 +145,12 @@ def analyze(
         raise UserError("no flight logs given: pass LOG.csv files or --group NAME=FILES")
     cache: dict[Path, FileMetrics] = {}
     given: dict[Path, Path] = {}
+    tracks: dict[Path, TrackedPath] = {}
     for p in order:
         key = p.resolve()
         if key not in cache:
-            cache[key] = file_metrics(load_tracked(p), cfg)
+            tracks[key] = load_tracked(p)
+            cache[key] = file_metrics(tracks[key], cfg)
             given[key] = p
     names = [m.name for m in cache.values()]
     for key, m in cache.items():
@@ -156,7 +160,12 @@ def analyze(
     gm = [group_metrics(n, [cache[Path(p).resolve()] for p in fs]) for n, fs in groups]
     if not groups and len(files) > 1:
         gm.append(group_metrics("all", files))
-    return Analysis(files=files, groups=tuple(gm), percentile=cfg.spatial_percentile)
+    return Analysis(
+        files=files,
+        groups=tuple(gm),
+        percentile=cfg.spatial_percentile,
+        tracks=tuple(tracks.values()),
+    )
 
 
 def format_table(a: Analysis) -> str:
