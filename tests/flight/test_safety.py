@@ -108,3 +108,9 @@ def test_monitor_needs_sustained_low_battery_and_flags_volume() -> None:
     assert mon.fault(0.3, np.zeros(3), 3.3) is None
     assert "battery low" in (mon.fault(0.9, np.zeros(3), 3.3) or "")
     assert "left the flight volume" in (FlightMonitor(CFG).fault(0, np.array([0, 0, 1.2]), 4) or "")
+
+
+def test_landing_point_must_be_inside_the_volume() -> None:
+    cfg = load_config(overrides={"flight": {"land_at_takeoff": False, "landing_xy_m": [1.5, 0.0]}})
+    with pytest.raises(UserError, match="flight volume"):
+        check_trajectory(figure8(), cfg, BoardPose())

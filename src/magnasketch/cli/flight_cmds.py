@@ -93,7 +93,8 @@ def fly_cmd(
         typer.echo(f"flight completed and landed; log in {out / 'log.csv'}")
         return
     if result.status == "aborted":
-        typer.secho(f"flight aborted ({result.reason}); landed; log kept in {out / 'log.csv'}",
+        where = "landed" if result.took_off else "did not take off"
+        typer.secho(f"flight aborted ({result.reason}); {where}; log kept in {out / 'log.csv'}",
                     fg="yellow", err=True)  # fmt: skip
         raise typer.Exit(1)
     typer.secho(

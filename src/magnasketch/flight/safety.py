@@ -138,6 +138,10 @@ def check_trajectory(
     first, last = traj.pos[0], traj.pos[-1]
     hover_z = float(max(first[2] + fc.approach_height_m, last[2] + fc.lift_height_m))
     pts = [pos_w, board.pos_to_world(np.array([[*first[:2], hover_z], [*last[:2], hover_z]]))]
+    if not fc.land_at_takeoff:
+        pts.append(
+            board.pos_to_world(np.array([[*fc.landing_xy_m, 0.0], [*fc.landing_xy_m, hover_z]]))
+        )
     if start_world_m is not None:
         s = np.asarray(start_world_m, float)
         pts.append(np.array([s, s + [0.0, 0.0, fc.takeoff_height_m]]))

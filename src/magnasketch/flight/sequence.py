@@ -54,6 +54,7 @@ class FlightResult:
     pacing: PacingStats | None = None
     rows: int = 0
     skipped_setpoints: int = 0
+    took_off: bool = False
     events: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -145,6 +146,9 @@ class FlightSequence:
         b.set_param("stabilizer.controller", CONTROLLERS[self.controller])
         b.set_param("commander.enHighLevel", 1)
         self._wait_estimator()
+        if self._abort_reason is not None:
+            self._event(f"not taking off: {self._abort_reason}")
+            return
         tel = self._tick()
         self._start = tel.pos.copy()
         check_start(b.board.pos_to_world(tel.pos), tel.vbat, self.cfg)
@@ -157,7 +161,7 @@ class FlightSequence:
         z_to = float(self._start[2] + fc.takeoff_height_m)
         hover_z = max(first[2] + fc.approach_height_m, last[2] + fc.lift_height_m, z_to)
         try:
-            self._airborne = True
+            self._airborne = self.result.took_off = True
             self._hl("takeoff", lambda d: b.hl_takeoff(z_to, d), [*self._start[:2], z_to],
                      fc.takeoff_height_m / fc.takeoff_speed_mps)  # fmt: skip
             self._hl_go("goto", np.array([first[0], first[1], hover_z]), yaw0, fc.goto_speed_mps)
@@ -178,7 +182,7 @@ class FlightSequence:
         b.set_param("kalman.resetEstimation", 0)
         hist: list[tuple[float, float, float]] = []
         t_end = b.clock() + fc.estimator_timeout_s
-        while True:
+        while self._abort_reason is None:
             tel = self._tick()
             if np.all(np.isfinite(tel.var)):
                 hist.append(tuple(float(v) for v in tel.var))  # type: ignore[arg-type]
@@ -260,7 +264,13 @@ class FlightSequence:
         tel = self._latest()
         target = tel.pos + [0.0, 0.0, self.fc.lift_height_m]
         target[2] = max(target[2], self._start[2] + self.fc.lift_height_m)
-        self._handover("abort", target)
+        self._handover("abort", self._inside_volume(target))
+
+    def _inside_volume(self, p_board: np.ndarray) -> np.ndarray:
+        """``p_board`` moved (in the world frame) into the flight volume."""
+        w = self.b.board.pos_to_world(p_board)
+        w = np.clip(w, np.asarray(self.fc.volume_min_m), np.asarray(self.fc.volume_max_m))
+        return self.b.board.pos_to_board(w)
 
     def _land(self, hover_z: float, yaw: float) -> None:
         fc = self.fc
