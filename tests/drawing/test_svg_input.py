@@ -78,8 +78,10 @@ def test_bundled_cat_example_draws(tmp_path: Path) -> None:
     d = load_drawing("example:cat", CFG)
     same = load_drawing(str(EXAMPLES / "cat.svg"), CFG)
     assert all(np.array_equal(a, b) for a, b in zip(d.strokes, same.strokes, strict=True))
-    with pytest.raises(UserError, match="unknown example"):
+    with pytest.raises(UserError, match="unknown example.*cat, cloud"):
         load_drawing("example:dog", CFG)
+    (cloud,) = load_drawing("example:cloud", CFG).strokes  # the paper's cloud, one outline
+    assert np.ptp(cloud[:, 0]) / np.ptp(cloud[:, 1]) == pytest.approx(0.45 / 0.315, rel=0.01)
     assert 10 <= len(d.strokes) <= 30
     x0, y0, x1, y1 = d.bbox_m()
     assert y1 - y0 == pytest.approx(0.26, abs=1e-6)  # fills the drawable height

@@ -118,9 +118,10 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 def example_path(name: str) -> Path:
     """Path of a bundled example drawing, e.g. ``cat`` -> .../examples/cat.svg."""
-    found = sorted(p for p in EXAMPLES.glob("*") if p.stem == name and p.is_file())
+    drawings = [p for p in EXAMPLES.glob("*") if p.suffix.lower() in (".svg", ".csv", ".png")]
+    found = sorted(p for p in drawings if p.stem == name)
     if not found:
-        have = sorted({p.stem for p in EXAMPLES.glob("*.svg")})
+        have = sorted({p.stem for p in drawings})
         raise UserError(f"unknown example {name!r}: choose one of {', '.join(have)}")
     return found[0]
 
