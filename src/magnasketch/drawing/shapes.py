@@ -75,7 +75,11 @@ def shape_strokes(spec: str) -> list[np.ndarray]:
     name, _, args = spec.partition(":")
     name = name.strip().lower()
     if name not in SHAPES:
-        raise UserError(f"unknown shape {name!r}: choose one of {', '.join(SHAPES)}")
+        menu = "; ".join(
+            f"{k} ({', '.join(f'{a}={v:g}' for a, v in d.items())})"
+            for k, (_, d, _) in SHAPES.items()
+        )
+        raise UserError(f"unknown shape {name!r}: choose one of {menu}")
     fn, defaults, _ = SHAPES[name]
     params = dict(defaults)
     for item in filter(None, (a.strip() for a in args.split(","))):
