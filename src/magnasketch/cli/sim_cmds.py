@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from magnasketch.cli.app import app
+from magnasketch.cli.app import app, bench_app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
 from magnasketch.errors import UserError
 
@@ -97,3 +97,17 @@ def simulate_cmd(
     typer.echo(f"wrote {result.log_path}, {result.ink_path}, {result.metrics_path}")
     if result.status != "ok":
         raise typer.Exit(1)
+
+
+@bench_app.command("sim")
+def bench_sim_cmd(
+    minutes: float = typer.Option(
+        10.0, "--minutes", help="Simulated minutes for the memory check (0 = skip)."
+    ),
+    preset: str | None = PresetOpt,
+    config: Path | None = ConfigOpt,
+) -> None:
+    """Simulator real-time factor (15 s flight, 1 kHz physics) and memory over a long flight."""
+    from magnasketch.sim.bench import report
+
+    report(get_config(preset, config), typer.echo, minutes)
