@@ -141,3 +141,26 @@ def test_paper_comparison_rows(paper_dir: Path) -> None:
 def test_output_folder_is_refused(tmp_path: Path) -> None:
     r = run("shape:circle", "-o", str(tmp_path))
     assert r.returncode == 2 and "is a folder" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_plan_reads_strokes_svg_in_its_order(tmp_path: Path) -> None:
+    from magnasketch.drawing import write_strokes_svg
+
+    from .helpers import sample_drawing
+
+    drawing = sample_drawing()
+    svg, out = tmp_path / "strokes.svg", tmp_path / "ref.csv"
+    write_strokes_svg(drawing, svg)
+    r = run(str(svg), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    ref = read_reference(out)
+    # strokes.svg stores rounded board millimetres: compare with the strokes as read back
+    from magnasketch.drawing import read_strokes_svg
+
+    stored = read_strokes_svg(svg)
+    assert (
+        max(np.abs(a - b).max() for a, b in zip(stored.strokes, drawing.strokes, strict=True))
+        < 1e-5
+    )
+    assert strokes_in_order(ref, stored, 0.0005 + 0.1 * 0.01 / 2 + 1e-6)
+    assert "strokes / lifts          4 / 3" in r.stdout
