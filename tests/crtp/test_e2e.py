@@ -206,3 +206,12 @@ def test_dry_run_over_udp_checks_without_arming(serve, tmp_path) -> None:  # noq
     )
     kinds = set(srv.record.kinds())
     assert kinds == {"param"}  # no setpoint, no high-level command, not even a zero thrust
+
+
+def test_sim_server_refuses_a_busy_port() -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+        p = subprocess.run([MAGNASKETCH, "sim-server", "--port", str(port), "--vehicle",
+                            "kinematic", "--duration", "1"], capture_output=True, text=True)  # fmt: skip
+    assert p.returncode == 2 and "cannot listen" in p.stderr and "Traceback" not in p.stderr

@@ -209,3 +209,21 @@ def test_calibrate_board_fits_carried_corners(tmp_path) -> None:  # noqa: ANN001
     assert res < 1e-6 and pose.yaw_rad == pytest.approx(true.yaw_rad, abs=1e-6)
     cfg2 = load_config(toml_path=out)  # the written file is a valid --config
     np.testing.assert_allclose(cfg2.flight.board_origin_m, true.origin_m, atol=1e-4)
+
+
+def test_abort_during_take_off_lands_without_drawing(tmp_path) -> None:  # noqa: ANN001
+    cfg = load_config()
+    v = KinematicStandIn(cfg)
+    spy = Spy(v)
+    seq = FlightSequence(spy, figure8(), cfg, tmp_path / "log.csv")
+    seq._on_event = lambda m: m.startswith("takeoff") and seq.request_abort("interrupted (Ctrl-C)")
+    r = seq.run()
+    assert r.status == "aborted" and r.took_off and not v.crashed and v.pos[2] < 0.01
+    assert spy.n_sp == 0 and spy.kinds()[-2:] == ["land", "stop"]
+
+
+def test_abort_before_take_off_sends_nothing(tmp_path) -> None:  # noqa: ANN001
+    seq, spy, v = _fly(tmp_path)
+    seq.request_abort("interrupted (Ctrl-C)")
+    r = seq.run()
+    assert r.status == "aborted" and not r.took_off and spy.calls == []
