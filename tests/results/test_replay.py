@@ -79,3 +79,30 @@ def test_replay_from_log_uses_true_pose_and_ink_columns(tmp_path: Path) -> None:
     pos = next(tr for tr in clip["tracks"] if tr["name"] == ".position")["keys"]
     est = log.cols("est_x", "est_y", "est_z")
     np.testing.assert_allclose(pos[0]["value"], est[0] + [0, 0, cfg.stylus_length_m], atol=1e-9)
+
+
+def test_drone_is_the_decimated_paper_mesh_unless_simple(tmp_path: Path) -> None:
+    from magnasketch.results.mesh import load_drone_mesh
+
+    parts = load_drone_mesh()
+    assert parts is not None and len(parts) == 8
+    v = np.vstack([p[0] for p in parts])
+    assert 1000 < len(v) < 5000  # decimated from 15k
+    assert 0.045 < v[:, 0].max() < 0.056 and v[:, 2].max() < 0.02  # metres, centred, z up
+    t = np.arange(0, 1.0, 0.01)
+    pos = np.zeros((len(t), 3))
+    mesh_paths = {c["path"] for c in commands(replay_html(t, pos)) if c["type"] == "set_object"}
+    assert "/meshcat/drone/mesh0" in mesh_paths and "/meshcat/drone/arm0" not in mesh_paths
+    simple = replay_html(t, pos, cfg=ResultsConfig(replay_drone="simple"))
+    paths = {c["path"] for c in commands(simple) if c["type"] == "set_object"}
+    assert "/meshcat/drone/arm0" in paths and "/meshcat/drone/mesh0" not in paths
+
+
+def test_mesh_decimation_merges_a_voxel_and_drops_collapsed_faces() -> None:
+    from magnasketch.results.mesh import decimate
+
+    v = np.array([[0, 0, 0], [0.01, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
+    f = np.array([[0, 1, 2], [0, 2, 3], [1, 2, 3], [2, 4, 3]])
+    nv, nf = decimate(v, f, cell=0.1)
+    assert len(nv) == 4  # vertices 0 and 1 merged
+    assert len(nf) == 2  # [0,1,2] collapsed, [0,2,3] and [1,2,3] became the same triangle

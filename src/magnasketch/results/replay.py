@@ -65,6 +65,22 @@ _RX90 = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # three.js cylinders run
 def _add_drone(vis: Any, cfg: ResultsConfig) -> None:
     from meshcat import geometry as g
 
+    from magnasketch.results.mesh import load_drone_mesh
+
+    parts = load_drone_mesh() if cfg.replay_drone == "mesh" else None
+    if parts:
+        for i, (v, f, color) in enumerate(parts):
+            vis[f"mesh{i}"].set_object(
+                g.TriangularMeshGeometry(v, f), g.MeshPhongMaterial(color=color)
+            )
+    else:
+        _add_simple_drone(vis, cfg)
+    _add_stylus(vis, cfg)
+
+
+def _add_simple_drone(vis: Any, cfg: ResultsConfig) -> None:
+    from meshcat import geometry as g
+
     dark = g.MeshPhongMaterial(color=0x303030)
     vis["body"].set_object(g.Box([0.03, 0.03, 0.008]), dark)
     vis["pcb"].set_object(g.Box([0.022, 0.022, 0.002]), g.MeshPhongMaterial(color=0x1F6F3F))
@@ -82,6 +98,11 @@ def _add_drone(vis: Any, cfg: ResultsConfig) -> None:
             g.Cylinder(0.002, radius=0.023), g.MeshPhongMaterial(color=color, opacity=0.55)
         )
         rotor.set_transform(_tf(_RX90, (c * a, s * a, 0.008)))
+
+
+def _add_stylus(vis: Any, cfg: ResultsConfig) -> None:
+    from meshcat import geometry as g
+
     length = cfg.stylus_length_m
     vis["stylus"].set_object(g.Cylinder(length, radius=0.0012), g.MeshPhongMaterial(color=0xB0B0B0))
     vis["stylus"].set_transform(_tf(_RX90, (0, 0, -length / 2)))

@@ -27,6 +27,9 @@ class ResultsConfig:
     )
     replay_ink_chunks: int = fld(60, "", "ink appears in this many pieces as the replay plays")
     replay_source: str = fld("true", "", "positions the replay shows: 'true' (sim), 'est' or 'sp'")
+    replay_drone: str = fld(
+        "mesh", "", "drone drawn in the replay: 'mesh' (the paper's CAD) or 'simple'"
+    )
     drone_arm_m: float = fld(0.046, "m", "centre-to-motor distance of the drawn quadrotor")
     stylus_length_m: float = fld(0.06, "m", "length of the drawn stylus arm below the body")
     ink_z_m: float = fld(0.0005, "m", "height above the board at which ink is drawn in the replay")
