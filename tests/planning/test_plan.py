@@ -186,3 +186,11 @@ def test_pen_up_moves_are_slow_only_near_the_board(corner: float) -> None:
         assert np.all(z[moving_sideways & (ref.pen < 0.5)] >= P.lift_height_m - 1e-9)
     kinds = [k for k, *_ in result.spans]
     assert kinds.count("lift") == 2 and kinds.count("lower") == 2 and kinds.count("transit") == 1
+
+
+def test_preload_beyond_the_arm_travel_is_refused() -> None:
+    from magnasketch.errors import UserError
+
+    d = Drawing(strokes=(np.array([[0.0, 0.0], [0.01, 0.0]]),))
+    with pytest.raises(UserError, match="end stop"):
+        plan(d, CFG, preload_m=CFG.model.arm_travel_vertical_m)
