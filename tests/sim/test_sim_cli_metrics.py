@@ -178,3 +178,47 @@ def test_spatial_stray_ink_and_strokes_from_trajectory() -> None:
     pos = np.array([[0, 0, 0], [0.01, 0, 0], [0.02, 0, 0.02], [0.03, 0, 0], [0.04, 0, 0]])
     strokes = strokes_from_trajectory(pos.astype(float))
     assert [len(s) for s in strokes] == [2, 2]
+
+
+def test_strokes_option_sets_the_intended_path(tmp_path: Path) -> None:
+    """A strokes.svg 1 cm beside the flown line: coverage drops, spatial error ~1 cm."""
+    from typer.testing import CliRunner
+
+    from magnasketch.cli import app
+    from magnasketch.drawing.model import Drawing
+    from magnasketch.drawing.strokes_svg import write_strokes_svg
+
+    traj = tmp_path / "line.csv"
+    write_trajectory(line_trajectory(), traj)
+    svg = tmp_path / "strokes.svg"
+    write_strokes_svg(Drawing((np.array([[-0.04, 0.01], [0.04, 0.01]]),)), svg)
+    out = tmp_path / "run"
+    res = CliRunner().invoke(
+        app, ["simulate", str(traj), "-o", str(out), "--noise", "none", "--strokes", str(svg)]
+    )
+    assert res.exit_code == 0, res.output
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["coverage"] < 0.1
+    assert 0.007 < m["ink_to_stroke_mean_m"] < 0.013
+
+
+def test_radio_latency_and_loss(tmp_path: Path) -> None:
+    from magnasketch.config import load_config
+    from magnasketch.sim.vehicle import VirtualCrazyflie
+
+    def run(**sim: float) -> VirtualCrazyflie:
+        cfg = load_config(overrides={"sim": sim})
+        cf = VirtualCrazyflie(cfg, noise="none", seed=2)
+        cf.hl_takeoff(0.3, 2.0)
+        cf.advance(5.0)
+        for k in range(100):
+            cf.setpoint_position(0.001 * k, 0.0, 0.3, 0.0)
+            cf.advance(0.01)
+        return cf
+
+    a = run()
+    b = run(radio_latency_s=0.05)
+    # the setpoint in force is the one sent 50 ms (5 setpoints) earlier
+    assert b.sp.pos[0] == pytest.approx(a.sp.pos[0] - 0.005)
+    c = run(radio_loss=0.5)
+    assert c.status == "ok" and c.sp.kind == "position"  # half lost: still well under the watchdog
