@@ -59,6 +59,17 @@ def test_curves_arcs_circles_and_fills_become_outlines(tmp_path: Path) -> None:
     assert np.allclose(circle[0], circle[-1])
 
 
+def test_symbols_are_drawn_only_where_used(tmp_path: Path) -> None:
+    body = (
+        '<symbol id="sq"><rect x="0" y="0" width="10" height="10"/></symbol>'
+        '<use xlink:href="#sq" x="40" y="40"/><use xlink:href="#sq" x="70" y="10"/>'
+    )
+    d = load_drawing(str(write(tmp_path / "s.svg", svg(body))), CFG, fit="none")
+    assert len(d.strokes) == 2
+    x0, y0, x1, y1 = d.bbox_m()
+    assert (x1 - x0, y1 - y0) == pytest.approx((0.040, 0.040), abs=1e-6)
+
+
 def test_hidden_elements_skipped_and_text_reported(tmp_path: Path) -> None:
     body = (
         '<line x1="0" y1="0" x2="100" y2="0"/>'

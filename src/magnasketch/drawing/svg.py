@@ -17,6 +17,7 @@ import numpy as np
 from magnasketch.errors import UserError
 
 PX_M = 0.0254 / 96.0  # one CSS pixel in metres
+SVG_NS = "http://www.w3.org/2000/svg"
 _ENTITY = re.compile(rb"<!\s*ENTITY", re.IGNORECASE)
 _DOCTYPE_SUBSET = re.compile(rb"<!DOCTYPE[^>\[]*\[", re.IGNORECASE)
 
@@ -86,7 +87,7 @@ def read_svg_polylines(
     except OSError as e:
         raise UserError(f"cannot read {path}: {e.strerror}") from None
     root = safe_parse_xml(path, data)
-    if root.tag not in ("svg", "{http://www.w3.org/2000/svg}svg"):
+    if root.tag not in ("svg", f"{{{SVG_NS}}}svg"):
         raise UserError(f"{path} is XML but not an SVG (root element <{_local(root.tag)}>)")
     tags: dict[str, int] = {}
     for el in root.iter():
@@ -105,18 +106,19 @@ def read_svg_polylines(
         )
     if tags.get("clipPath") or tags.get("mask"):
         notes.append("clip paths and masks are ignored: clipped shapes are drawn whole")
+    fixed = _symbols_into_defs(root)
     page = _page_px(root)
     q = 1.0
     if page is not None:
         m_per_px = min(drawable_m[0] / page[0], drawable_m[1] / page[1])
         q = max(curve_tol_m / m_per_px, 1e-6 * max(page))
-    lines = _read(vp, path, q)
+    lines = _read(vp, path, q, fixed)
     if lines:
         allp = np.concatenate(lines)
         ext = float(np.ptp(allp, axis=0).max()) if len(allp) > 1 else 0.0
         want = ext * curve_tol_m / max(min(drawable_m), 1e-9)
         if np.isfinite(ext) and ext > 0 and want < q / 4:
-            lines = _read(vp, path, want)  # content much smaller than the page: finer curves
+            lines = _read(vp, path, want, fixed)  # content much smaller than the page: finer curves
     if not lines:
         more = " (its text is not drawn, see above)" if n_text else ""
         raise UserError(
@@ -129,11 +131,36 @@ def _one_line(e: BaseException) -> str:
     return " ".join(str(e).split())[:200]
 
 
-def _read(vp, path: Path, q: float) -> list[np.ndarray]:
+def _symbols_into_defs(root: ET.Element) -> str | None:
+    """svgelements draws a ``<symbol>`` outside ``<defs>`` where it stands (it should only be
+    drawn through ``<use>``): move such symbols into a ``<defs>``. Returns the fixed document,
+    or None when nothing needed fixing."""
+    moves = [
+        (parent, child)
+        for parent in root.iter()
+        if isinstance(parent.tag, str) and _local(parent.tag) != "defs"
+        for child in list(parent)
+        if isinstance(child.tag, str) and _local(child.tag) == "symbol"
+    ]
+    if not moves:
+        return None
+    defs = ET.SubElement(root, f"{{{SVG_NS}}}defs" if root.tag.startswith("{") else "defs")
+    for parent, child in moves:
+        parent.remove(child)
+        defs.append(child)
+    ET.register_namespace("", SVG_NS)
+    ET.register_namespace("xlink", "http://www.w3.org/1999/xlink")
+    return ET.tostring(root, encoding="unicode")
+
+
+def _read(vp, path: Path, q: float, text: str | None = None) -> list[np.ndarray]:
+    import io
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # scipy quad round-off chatter on degenerate curves
-            lc, _, _ = vp.read_svg(str(path), quantization=q, crop=False)
+            src = io.StringIO(text) if text is not None else str(path)
+            lc, _, _ = vp.read_svg(src, quantization=q, crop=False)
     except UserError:
         raise
     except ET.ParseError as e:
