@@ -107,3 +107,23 @@ def test_missing_ink_image_is_a_user_error(tmp_path: Path) -> None:
 
     with pytest.raises(UserError, match="not found"):
         plot_ink_over_strokes(tmp_path / "nope.png", (0, 1, 0, 1))
+
+
+def test_ink_side_by_side_shares_limits(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from magnasketch.results.flight_plots import plot_ink_side_by_side
+
+    Image.fromarray(np.full((10, 10, 3), 200, np.uint8)).save(tmp_path / "a.png")
+    inks = {
+        "HL": (tmp_path / "a.png", (-0.2, 0.2, -0.15, 0.15)),
+        "MPC": ((tmp_path / "a.png").read_bytes(), (-0.25, 0.2, -0.15, 0.2)),
+        "ours": (tmp_path / "a.png", (-0.2, 0.2, -0.15, 0.15)),
+    }
+    fig = plot_ink_side_by_side(inks, synth.drawing().strokes, cols=2)
+    shown = [ax for ax in fig.axes if ax.images]
+    assert [ax.get_title() for ax in shown] == ["HL", "MPC", "ours"]
+    for ax in shown:
+        np.testing.assert_allclose(ax.get_xlim(), (-25, 20))
+        np.testing.assert_allclose(ax.get_ylim(), (-15, 20))
+    assert not fig.axes[3].axison  # the empty fourth panel is hidden

@@ -51,6 +51,51 @@ def plot_ink_over_strokes(
     return fig
 
 
+def plot_ink_side_by_side(
+    inks: Mapping[str, tuple[str | Path | bytes, tuple[float, float, float, float]]],
+    strokes: Sequence[np.ndarray] = (),
+    *,
+    cols: int = 4,
+    title: str = "Ink of each method",
+) -> Figure:
+    """One panel per entry ``name -> (ink PNG, extent_m)``, same axes limits, strokes overlaid."""
+    from PIL import Image
+
+    from magnasketch.errors import UserError
+
+    if not inks:
+        raise UserError("no ink images to show")
+    n = len(inks)
+    cols = min(cols, n)
+    rows = -(-n // cols)
+    ext = np.array([e for _, e in inks.values()], float)
+    lim = (
+        100 * ext[:, 0].min(),
+        100 * ext[:, 1].max(),
+        100 * ext[:, 2].min(),
+        100 * ext[:, 3].max(),
+    )
+    w = 3.6 * (lim[1] - lim[0]) / max(lim[3] - lim[2], 1e-9)
+    fig, axes = new_figure(rows, cols, size=(w * cols, 3.6 * rows + 0.5))
+    for ax, (name, (png, e)) in zip(axes, inks.items(), strict=False):
+        if not isinstance(png, bytes) and not Path(png).is_file():
+            raise UserError(f"ink image {png} not found: check the path")
+        with Image.open(io.BytesIO(png) if isinstance(png, bytes) else png) as im:
+            ax.imshow(np.asarray(im.convert("RGB")), extent=[100 * v for v in e], origin="upper")
+        for s in strokes:
+            s = np.asarray(s)
+            ax.plot(100 * s[:, 0], 100 * s[:, 1], color="#e76f51", lw=0.6, alpha=0.7)
+        ax.set_xlim(lim[0], lim[1])
+        ax.set_ylim(lim[2], lim[3])
+        ax.set_title(name, fontsize=10)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    for ax in axes[n:]:
+        ax.axis("off")
+    fig.suptitle(title)
+    return fig
+
+
 def plot_error_histograms(
     temporal_m: np.ndarray,
     spatial_m: np.ndarray | None = None,

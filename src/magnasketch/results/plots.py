@@ -19,6 +19,7 @@ from magnasketch.results.flight_plots import (  # noqa: F401  (re-exported)
     flight_figures,
     plot_error_histograms,
     plot_ink_over_strokes,
+    plot_ink_side_by_side,
     plot_metrics_table,
     plot_z_and_force,
 )
