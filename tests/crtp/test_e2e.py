@@ -215,3 +215,40 @@ def test_sim_server_refuses_a_busy_port() -> None:
         p = subprocess.run([MAGNASKETCH, "sim-server", "--port", str(port), "--vehicle",
                             "kinematic", "--duration", "1"], capture_output=True, text=True)  # fmt: skip
     assert p.returncode == 2 and "cannot listen" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_setpoints_arrive_in_the_board_frame_scalar_last(serve, tmp_path) -> None:  # noqa: ANN001
+    """Quaternion order, velocity/acceleration rotation and units survive the whole chain."""
+    from magnasketch.flight.standin import KinematicStandIn
+    from magnasketch.trajectory import Trajectory
+
+    cfg = fast_config(hold_s=0.05)
+    base = figure8(duration_s=2.0)
+    yaw, roll = math.radians(10), math.radians(3)
+    q_wxyz = np.array([math.cos(yaw / 2) * math.cos(roll / 2), math.cos(yaw / 2) * math.sin(roll / 2),
+                       -math.sin(yaw / 2) * math.sin(roll / 2), math.sin(yaw / 2) * math.cos(roll / 2)])  # fmt: skip
+    x = base.x.copy()
+    x[:, 3:7] = q_wxyz
+    x[:, 10:13] = [0.1, -0.2, 0.3]
+    traj = Trajectory(base.t, x, base.acc, base.u)
+    v = KinematicStandIn(cfg, noise="none")
+    got = []
+    orig = v.setpoint_full_state
+
+    def spy(pos, vel, acc, q, rates) -> None:  # noqa: ANN001
+        got.append((pos, vel, acc, q, rates))
+        orig(pos, vel, acc, q, rates)
+
+    v.setpoint_full_state = spy
+    srv = serve(v, board=BOARD)
+    r = FlightSequence(CflibBackend(srv.uri, cfg, BOARD), traj, cfg, tmp_path / "log.csv").run()
+    assert r.status == "landed"
+    n_hold = int(round(cfg.flight.hold_s / traj.dt))
+    k = n_hold + 100  # sample 100 of the trajectory
+    pos, vel, acc, q, rates = got[k]
+    np.testing.assert_allclose(pos, traj.pos[100], atol=2e-3)  # board frame again, mm quantised
+    np.testing.assert_allclose(vel, traj.vel[100], atol=2e-3)
+    np.testing.assert_allclose(acc, traj.acc[100], atol=2e-3)
+    q_xyzw = [*q_wxyz[1:], q_wxyz[0]]
+    assert abs(abs(float(np.dot(q, q_xyzw))) - 1) < 1e-4  # scalar last, same rotation
+    np.testing.assert_allclose(rates, [0.1, -0.2, 0.3], atol=2e-3)  # rad/s through mrad/s
