@@ -32,13 +32,8 @@ def is_reference_csv(spec: str) -> bool:
 def load_drawing_input(spec: str, cfg: Config) -> tuple[Drawing, list[str]]:
     """Strokes from anything the drawing stage accepts (strokes.svg, SVG, image, text, shape),
     with the drawing stage's notes for the user (scaled to fit, skipped glyphs, ...)."""
-    try:
-        from magnasketch.drawing import load_drawing_notes  # type: ignore[attr-defined]
-    except ImportError:
-        raise UserError(
-            f"cannot read {spec!r}: this installation has no drawing stage; "
-            "give a reference CSV (t,x,y,z,... or the paper's x,y,z,u,v,w,...)"
-        ) from None
+    from magnasketch.drawing import load_drawing_notes
+
     return load_drawing_notes(spec, cfg)
 
 
