@@ -132,3 +132,23 @@ def test_control_effort_uses_the_models_hover_and_bounds(
     write_report(tmp_path, trajectory=traj, model=m)
     assert seen["hover_u"] == pytest.approx(hover(m, z=0.3)[1][0])
     assert seen["bounds"] == (m.u_min, m.u_max)
+
+
+def test_a_log_without_estimates_still_gives_a_report(tmp_path: Path) -> None:
+    """A crashed flight: the report says why there are no errors instead of failing."""
+    from magnasketch.flightlog import read_flight_log
+
+    p = synth.write_synthetic_log(tmp_path / "log.csv")
+    lines = p.read_text().splitlines()
+    cols = lines[0].split(",")
+    out = [lines[0]]
+    for ln in lines[1:]:
+        parts = ln.split(",")
+        for c in ("est_x", "est_y", "est_z"):
+            parts[cols.index(c)] = ""
+        out.append(",".join(parts))
+    p.write_text("\n".join(out) + "\n")
+    path = write_report(tmp_path / "out", log=read_flight_log(p), metrics={"status": "crashed"})
+    s = scan(path)
+    assert s.sections[:2] == ["notes", "metrics"] and "replay" in s.sections
+    assert "cannot be scored" in path.read_text(encoding="utf-8")

@@ -18,6 +18,7 @@ import numpy as np
 
 from magnasketch.config.model import ModelParams
 from magnasketch.drawing.model import Drawing
+from magnasketch.errors import UserError
 from magnasketch.fileio import atomic_write_text
 from magnasketch.flightlog import MODES, FlightLog
 from magnasketch.reference import Reference
@@ -125,8 +126,12 @@ def write_report(
     sections: list[tuple[str, str, str]] = []
 
     all_metrics: dict[str, Any] = {}
+    notes: list[str] = []
     if log is not None:
-        all_metrics.update(log_metrics(log, cfg))
+        try:
+            all_metrics.update(log_metrics(log, cfg))
+        except UserError as e:
+            notes.append(f"The flight log cannot be scored: {e}")
     if metrics:
         all_metrics.update(metrics)
     if all_metrics:
@@ -139,8 +144,12 @@ def write_report(
         extent = tuple(given) if given is not None else (-w / 2, w / 2, -h / 2, h / 2)
         flight["ink"] = fp.plot_ink_over_strokes(ink_png, extent, strokes)
     if log is not None:
-        figs = fp.flight_figures(log, bins=cfg.histogram_bins, percentile=cfg.spatial_percentile)
-        flight.update(figs)
+        try:
+            flight.update(
+                fp.flight_figures(log, bins=cfg.histogram_bins, percentile=cfg.spatial_percentile)
+            )
+        except UserError:
+            pass  # already noted with the metrics
         flight["xy flown"] = plots.plot_xy_path(
             {"commanded": log.cols("sp_x", "sp_y"), "estimate": log.cols("est_x", "est_y")},
             strokes=strokes,
@@ -150,11 +159,18 @@ def write_report(
     if flight:
         sections.append(("flight", "Flight results", _figures(flight, cfg)))
 
+    replay_page = None
     if log is not None:
-        from magnasketch.results.replay import replay_from_log, write_replay
+        from magnasketch.results.replay import replay_from_log
 
-        page = replay_from_log(log, strokes=strokes, board_size_m=board, cfg=cfg, title=title)
-        write_replay(out / REPLAY_NAME, page)
+        try:
+            replay_page = replay_from_log(
+                log, strokes=strokes, board_size_m=board, cfg=cfg, title=title
+            )
+        except ValueError as e:
+            notes.append(f"No 3D replay: {e}")
+    if replay_page is not None:
+        page = replay_page
         body = (
             f'<p><a href="{REPLAY_NAME}">Open the replay full window</a>. Drag to orbit, scroll '
             "to zoom; <em>Open Controls</em> &rarr; Animations to play, pause or scrub.</p>"
@@ -199,6 +215,9 @@ def write_report(
             ("drawing", "Drawing", metrics_table_html(stats) + _figures({"d": fig}, cfg))
         )
 
+    if notes:
+        body = "".join(f'<p class="note">{html.escape(n)}</p>' for n in notes)
+        sections.insert(0, ("notes", "Notes", body))
     if not sections:
         sections.append(("empty", "Nothing to show", "<p>No inputs were given.</p>"))
     nav = " ".join(f'<a href="#{sid}">{html.escape(t)}</a>' for sid, t, _ in sections)
@@ -209,6 +228,10 @@ def write_report(
         nav=nav,
         body="\n".join(_section(*s) for s in sections),
     )
+    if replay_page is not None:
+        from magnasketch.results.replay import write_replay
+
+        write_replay(out / REPLAY_NAME, replay_page)
     path = out / REPORT_NAME
     atomic_write_text(path, page)
     return path
@@ -232,6 +255,7 @@ figure img {{ width: 100%; height: auto; display: block; }}
 table.metrics {{ border-collapse: collapse; background: #fff; }}
 table.metrics td, table.metrics th {{ border: 1px solid #ddd; padding: 4px 10px; text-align: left; }}
 table.metrics td:last-child {{ text-align: right; font-variant-numeric: tabular-nums; }}
+p.note {{ background: #fff4e5; border-left: 4px solid #f4a261; padding: 6px 10px; }}
 iframe#replay-frame {{ width: 100%; height: 560px; border: 1px solid #ccc; background: #000; }}
 </style></head>
 <body>
