@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from magnasketch.drawing import (
     Drawing,
@@ -110,3 +112,30 @@ def test_bad_board_settings_are_refused() -> None:
         load_drawing("shape:circle", CFG, board_size_m=(0.0, 0.3))
     with pytest.raises(UserError, match="unknown drawing option"):
         load_drawing("shape:circle", CFG, colour="red")
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(st.data())
+def test_fuzzed_strokes_files_read_back_or_fail_with_one_line(tmp_path: Path, data) -> None:
+    from magnasketch.drawing.strokes_svg import strokes_svg_text
+
+    raw = bytearray(strokes_svg_text(_drawing()).encode())
+    for _ in range(data.draw(st.integers(1, 4))):
+        i = data.draw(st.integers(0, len(raw) - 1))
+        op = data.draw(st.sampled_from(["cut", "flip", "insert"]))
+        if op == "cut":
+            raw = raw[: max(i, 1)]
+        elif op == "flip":
+            raw[i] = data.draw(st.integers(32, 126))
+        else:
+            raw[i:i] = data.draw(st.sampled_from([b"nan", b"1e999", b",", b" ", b"-", b'"']))
+    p = tmp_path / "s.svg"
+    p.write_bytes(bytes(raw))
+    try:
+        d = load_drawing(str(p), CFG)
+    except UserError as e:
+        assert "\n" not in str(e)
+        return
+    assert d.strokes and all(np.isfinite(s).all() for s in d.strokes)

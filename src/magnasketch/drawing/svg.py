@@ -36,6 +36,10 @@ def safe_parse_xml(path: Path, data: bytes) -> ET.Element:
             f"{path} is not well-formed XML ({e}): the file is truncated or not an SVG; "
             "re-export it from your editor"
         ) from None
+    except (LookupError, ValueError) as e:  # unknown encoding declared, bad bytes for it
+        raise UserError(
+            f"{path}: cannot decode the XML ({_one_line(e)}); save it as UTF-8"
+        ) from None
 
 
 def _local(tag: str) -> str:
