@@ -55,7 +55,7 @@ def _page_px(root: ET.Element) -> tuple[float, float] | None:
     if vb:
         try:
             v = [float(x) for x in re.split(r"[\s,]+", vb.strip())]
-            if len(v) == 4 and v[2] > 0 and v[3] > 0:
+            if len(v) == 4 and 0 < v[2] < 1e12 and 0 < v[3] < 1e12:
                 vbwh = (v[2], v[3])
         except ValueError:
             vbwh = None
@@ -71,7 +71,7 @@ def _page_px(root: ET.Element) -> tuple[float, float] | None:
         if val is None and vbwh is not None:
             val = vbwh[i]
         out.append(val)
-    if out[0] is None or out[1] is None or not out[0] > 0 or not out[1] > 0:
+    if out[0] is None or out[1] is None or not (0 < out[0] < 1e12 and 0 < out[1] < 1e12):
         return None
     return float(out[0]), float(out[1])
 
