@@ -5,6 +5,7 @@ Also the faults: packets dropped and delayed, the server killed mid-flight, Ctrl
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -22,9 +23,11 @@ from PIL import Image
 from magnasketch.crtp.record import MOTORS_OFF
 from magnasketch.flight.board import BoardPose
 from magnasketch.flight.crazyflie import CflibBackend
+from magnasketch.flight.run import fly
 from magnasketch.flight.sequence import FlightSequence
 from magnasketch.flight.simbackend import SimBackend
 from magnasketch.flightlog import MODES, read_flight_log
+from magnasketch.results.metrics import compute_metrics, strokes_from_trajectory
 from magnasketch.sim.vehicle import VirtualCrazyflie
 from magnasketch.trajectory import write_trajectory
 
@@ -54,17 +57,28 @@ def test_figure8_over_udp_matches_in_process(serve, tmp_path) -> None:  # noqa: 
     v1 = VirtualCrazyflie(cfg, seed=2, start_xy=START)
     srv = serve(v1, board=BOARD, out_dir=tmp_path / "server")
     backend = CflibBackend(srv.uri, cfg, BOARD)
-    r1 = FlightSequence(backend, traj, cfg, tmp_path / "udp" / "log.csv").run()
+    r1 = fly(traj, backend, cfg, tmp_path / "udp")  # the run folder `magnasketch fly` writes
     srv.stop()
     assert backend.virtual
     assert r0.status == r1.status == "landed" and not v1.crashed, v1.status
     assert srv.record.motors_off_in_air() == []
     e0, e1 = _draw_error(tmp_path / "inproc.csv"), _draw_error(tmp_path / "udp" / "log.csv")
     np.testing.assert_allclose(e1, e0, rtol=0.35, atol=0.004)
-    ink0, ink1 = _ink(tmp_path / "inproc.png"), _ink(tmp_path / "server" / "ink.png")
-    assert ink1.sum() > 0.5 * ink0.sum() > 0
-    inter = (ink0 & ink1).sum() / ink0.sum()  # the same figure in the same place on the board
-    assert inter > 0.3, inter
+    ink0 = _ink(tmp_path / "inproc.png")
+    for png in (tmp_path / "server" / "ink.png", tmp_path / "udp" / "ink.png"):
+        ink1 = _ink(png)  # the server's board, and the client's redrawn from the logged tip
+        assert ink1.sum() > 0.5 * ink0.sum() > 0
+        inter = (ink0 & ink1).sum() / ink0.sum()  # the same figure in the same place
+        assert inter > 0.3, (png, inter)
+    m0 = compute_metrics(
+        read_flight_log(tmp_path / "inproc.csv"), strokes_from_trajectory(traj.pos)
+    )
+    m1 = json.loads((tmp_path / "udp" / "metrics.json").read_text())
+    assert m1["spatial_error_mean_m"] == pytest.approx(
+        m0["spatial_error_mean_m"], rel=0.4, abs=0.003
+    )
+    log1 = read_flight_log(tmp_path / "udp" / "log.csv")
+    assert np.isfinite(log1.col("true_x")).mean() > 0.9  # the virtual drone's truth is logged
     assert r1.pacing is not None and 9.5 < r1.pacing.median_ms < 10.5
     assert srv.record.count("full_state") >= len(traj)
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from magnasketch.flight.board import BoardPose
 
-LOG_FLOAT, LOG_UINT16, LOG_UINT8 = 0x07, 0x02, 0x01
+LOG_FLOAT, LOG_UINT16, LOG_UINT8, LOG_FP16 = 0x07, 0x02, 0x01, 0x08
 LOG_PACK = {0x01: "<B", 0x02: "<H", 0x03: "<L", 0x04: "<b", 0x05: "<h", 0x06: "<i",
             0x07: "<f", 0x08: "<e"}  # fmt: skip
 
@@ -29,7 +29,13 @@ LOG_VARS: list[tuple[str, int]] = [
     ("pm.vbat", LOG_FLOAT),
     *((f"motor.m{i}", LOG_UINT16) for i in (1, 2, 3, 4)),
     ("sim.airborne", LOG_UINT8),
+    *((f"sim.tip{a}", LOG_FLOAT) for a in "XYZ"),
+    ("sim.normalF", LOG_FLOAT),
+    ("sim.ink", LOG_UINT8),
+    *((f"sim.true{a}", LOG_FLOAT) for a in "XYZ"),
+    *((f"sim.trueQ{a}", LOG_FP16) for a in ("w", "x", "y", "z")),
 ]
+"""Stock firmware variables, then ``sim.*``: ground truth only a virtual drone can report."""
 
 PARAM_UINT8, PARAM_FLOAT, PARAM_RO = 0x08, 0x06, 0x40
 PARAM_PACK = {0x08: "<B", 0x09: "<H", 0x0A: "<L", 0x00: "<b", 0x01: "<h", 0x02: "<i",
@@ -97,6 +103,21 @@ def log_values(vehicle: Any, board: BoardPose, airborne: bool) -> dict[str, floa
     }  # fmt: skip
     for a in "XYZ":
         out[f"kalman.varP{a}"] = e.get(f"kalman.varP{a}", 0.0)
+    out.update(_truth(vehicle, board))
     for i in range(4):
         out[f"motor.m{i + 1}"] = motors[i]
     return {k: float(v) for k, v in out.items()}
+
+
+def _truth(vehicle: Any, board: BoardPose) -> dict[str, float]:
+    """The ``sim.*`` values, world frame: stylus tip, normal force, inking, true pose."""
+    c = vehicle.contact()
+    tip = board.pos_to_world(np.asarray(c["tip"], float))
+    x = np.asarray(vehicle.true_state(), float)
+    pos = board.pos_to_world(x[0:3])
+    qw = board.quat_to_world(np.array([x[4], x[5], x[6], x[3]]))
+    out = {f"sim.tip{a}": float(v) for a, v in zip("XYZ", tip, strict=True)}
+    out |= {f"sim.true{a}": float(v) for a, v in zip("XYZ", pos, strict=True)}
+    out |= {"sim.trueQw": qw[3], "sim.trueQx": qw[0], "sim.trueQy": qw[1], "sim.trueQz": qw[2]}
+    out |= {"sim.normalF": float(c["normal_force_N"]), "sim.ink": float(bool(c["inking"]))}
+    return out

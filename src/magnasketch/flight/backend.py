@@ -26,6 +26,8 @@ class Telemetry:
     var: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
     vbat: float = math.nan
     motors: np.ndarray = field(default_factory=lambda: np.full(4, math.nan))
+    truth: dict[str, float] | None = None
+    """Virtual drone only, board frame: FLIGHTLOG_HEADER names true_*, tip_*, normal_force_N, ink."""
 
 
 class LinkLost(Exception):
@@ -114,5 +116,8 @@ def telemetry_row(
         rpy = euler_deg(tel.quat_xyzw)
         motors = list(tel.motors)
         vbat = tel.vbat
-    return [t_s, float(mode), *sp_pos, *sp_vel, *est, *([nan] * 7), *rpy, *motors, vbat,
-            nan, nan, nan, nan, nan]  # fmt: skip
+    tr = (tel.truth if tel is not None else None) or {}
+    true = [tr.get(k, nan) for k in ("true_x", "true_y", "true_z", "true_qw", "true_qx",
+                                     "true_qy", "true_qz")]  # fmt: skip
+    contact = [tr.get(k, nan) for k in ("normal_force_N", "tip_x", "tip_y", "tip_z", "ink")]
+    return [t_s, float(mode), *sp_pos, *sp_vel, *est, *true, *rpy, *motors, vbat, *contact]

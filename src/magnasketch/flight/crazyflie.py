@@ -39,6 +39,12 @@ LOG_BLOCKS: list[list[str]] = [
 ]
 """Variables logged, one cflib LogConfig each (<= 26 bytes per block)."""
 
+SIM_BLOCKS: list[list[str]] = [
+    ["sim.tipX", "sim.tipY", "sim.tipZ", "sim.normalF", "sim.ink"],
+    ["sim.trueX", "sim.trueY", "sim.trueZ", "sim.trueQw", "sim.trueQx", "sim.trueQy", "sim.trueQz"],
+]
+"""Ground truth a virtual drone (``sim-server``) also reports: stylus tip, contact, true pose."""
+
 
 class CflibBackend:
     """The :class:`magnasketch.flight.backend.Backend` over a cflib link."""
@@ -116,7 +122,7 @@ class CflibBackend:
     def _start_logs(self) -> None:
         from cflib.crazyflie.log import LogConfig
 
-        for i, names in enumerate(LOG_BLOCKS):
+        for i, names in enumerate(LOG_BLOCKS + (SIM_BLOCKS if self.virtual else [])):
             lc = LogConfig(name=f"magnasketch{i}", period_in_ms=10)
             for n in names:
                 lc.add_variable(n)
@@ -197,7 +203,21 @@ class CflibBackend:
             var=np.array([g(f"kalman.varP{a}", math.nan) for a in "XYZ"], float),
             vbat=float(g("pm.vbat", math.nan)),
             motors=np.array([g(f"motor.m{i}", math.nan) for i in (1, 2, 3, 4)], float) / 65535.0,
+            truth=self._truth(v) if "sim.trueX" in v else None,
         )
+
+    def _truth(self, v: dict[str, float]) -> dict[str, float]:
+        b = self.board
+        tip = b.pos_to_board(np.array([v["sim.tipX"], v["sim.tipY"], v["sim.tipZ"]]))
+        pos = b.pos_to_board(np.array([v["sim.trueX"], v["sim.trueY"], v["sim.trueZ"]]))
+        q = np.array([v["sim.trueQx"], v["sim.trueQy"], v["sim.trueQz"], v["sim.trueQw"]])
+        q = b.quat_to_board(q / np.linalg.norm(q))
+        return {
+            "true_x": pos[0], "true_y": pos[1], "true_z": pos[2],
+            "true_qw": q[3], "true_qx": q[0], "true_qy": q[1], "true_qz": q[2],
+            "tip_x": tip[0], "tip_y": tip[1], "tip_z": tip[2],
+            "normal_force_N": v.get("sim.normalF", math.nan), "ink": v.get("sim.ink", math.nan),
+        }  # fmt: skip
 
     # ----- commands -----
     def set_param(self, name: str, value: float) -> None:

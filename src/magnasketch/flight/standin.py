@@ -262,16 +262,21 @@ class KinematicStandIn:
         return np.concatenate([self.pos, [math.cos(self.yaw / 2), 0, 0, math.sin(self.yaw / 2)],
                                self.vel, np.zeros(3)])  # fmt: skip
 
-    def contact(self) -> tuple[np.ndarray, float, bool]:
-        """(tip position (3,), normal force N, inking)."""
+    def contact(self) -> dict[str, object]:
+        """Stylus tip (board frame, m), normal force (N), inking (as VirtualCrazyflie.contact)."""
         touching = bool(self.pos[2] <= 0.0005)
-        return self.pos.copy(), (0.05 if touching else 0.0), touching and self.motors_on
+        return {
+            "tip": tuple(float(v) for v in self.pos),
+            "normal_force_N": 0.05 if touching else 0.0,
+            "inking": touching and self.motors_on,
+        }
 
     def log_row(self, mode: str) -> list[float]:
         """One row for :data:`magnasketch.flightlog.FLIGHTLOG_HEADER`."""
         e = self.estimate()
         x = self.true_state()
-        tip, fn, ink = self.contact()
+        c = self.contact()
+        tip, fn, ink = c["tip"], c["normal_force_N"], c["inking"]
         m = self.motors()
         row = [self.t, float(MODES.index(mode)), *self._sp_pos, *self._sp_vel,
                e["stateEstimate.x"], e["stateEstimate.y"], e["stateEstimate.z"],
