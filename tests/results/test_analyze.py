@@ -72,6 +72,23 @@ def test_paper_spatial_error_is_mm_not_cm(paper_dir: Path) -> None:
         assert f.spatial_mean_m < 0.5 * min(f.mean_abs_x_m, f.mean_abs_y_m), f
     means = sorted(1000 * f.spatial_mean_m for f in res.files)
     assert round(means[0]) == 7 and round(means[-1], 1) == 11.5
+    # the firmware PID lags the low-level commander by ~0.6 s (rows at 100 Hz)
+    ll = [f for f in res.files if "magnet" in f.name]
+    assert all(50 <= f.lag_rows <= 70 and f.lag_s is None for f in ll)
+    assert all(f.lag_xy_mean_m < 0.4 * np.hypot(f.mean_abs_x_m, f.mean_abs_y_m) for f in ll)
+
+
+def test_lag_of_a_timed_log_is_in_seconds(tmp_path: Path) -> None:
+    from magnasketch.results.tracking import tracked_from_paper_array
+
+    th = np.linspace(0, 2 * np.pi, 400)
+    ref = np.column_stack([0.1 * np.cos(th), 0.1 * np.sin(th), np.zeros_like(th)])
+    est = np.roll(ref, 12, axis=0)
+    est[:12] = ref[0]
+    m = file_metrics(tracked_from_paper_array(np.column_stack([est, est - ref])))
+    assert m.lag_rows == 12 and m.lag_xy_mean_m < 1e-12
+    tp = load_tracked(write_log(tmp_path / "log.csv"))
+    assert file_metrics(tp).lag_s == pytest.approx(0.01 * file_metrics(tp).lag_rows)
 
 
 def test_group_sd_is_sample_sd_like_the_paper() -> None:

@@ -1,7 +1,9 @@
 """The paper's error table for flight logs: per file and per group (mean +- SD across files).
 
 Temporal error (the paper's metric): mean absolute estimate - commanded per axis. Spatial error:
-xy distance from each estimate to the commanded path (mean and a percentile). Values are kept in
+xy distance from each estimate to the commanded path (mean and a percentile). Lag: the shift of the
+estimate behind the command that best explains the temporal error, and the xy error left after it
+(in rows for the paper's untimed logs, in s for ours). Values are kept in
 metres; :func:`format_table` shows cm (temporal) and mm (spatial) like the paper. The SD across files
 is the sample SD (ddof = 1), which is what reproduces the paper's table.
 """
@@ -22,6 +24,7 @@ from magnasketch.errors import UserError
 from magnasketch.results.settings import DEFAULT_RESULTS, ResultsConfig
 from magnasketch.results.tracking import (
     TrackedPath,
+    best_lag,
     load_tracked,
     spatial_errors_m,
     temporal_errors_m,
@@ -41,6 +44,9 @@ class FileMetrics:
     spatial_mean_m: float
     spatial_p_m: float
     spatial_max_m: float
+    lag_rows: int = 0
+    lag_s: float | None = None
+    lag_xy_mean_m: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,8 @@ def file_metrics(tp: TrackedPath, cfg: ResultsConfig = DEFAULT_RESULTS) -> FileM
     """Errors of one flight."""
     e = np.abs(temporal_errors_m(tp)).mean(axis=0)
     d = spatial_errors_m(tp)
+    lag, lag_err = best_lag(tp, cfg.max_lag_rows)
+    dt = float(np.median(np.diff(tp.t))) if tp.t is not None and len(tp.t) > 1 else None
     return FileMetrics(
         name=tp.name,
         fmt=tp.fmt,
@@ -81,6 +89,9 @@ def file_metrics(tp: TrackedPath, cfg: ResultsConfig = DEFAULT_RESULTS) -> FileM
         spatial_mean_m=float(d.mean()),
         spatial_p_m=float(np.percentile(d, cfg.spatial_percentile)),
         spatial_max_m=float(d.max()),
+        lag_rows=lag,
+        lag_s=lag * dt if dt is not None else None,
+        lag_xy_mean_m=lag_err,
     )
 
 
@@ -176,11 +187,16 @@ def format_table(a: Analysis) -> str:
     out.write(
         "Mean absolute error (estimate - commanded), cm; spatial xy distance to the path, mm\n"
     )
-    out.write(f"{'file':<{w}}  {'rows':>5}  {'X':>6} {'Y':>6} {'Z':>6}  {'mean':>6} {p:>6}\n")
+    out.write(
+        f"{'file':<{w}}  {'rows':>5}  {'X':>6} {'Y':>6} {'Z':>6}  {'mean':>6} {p:>6}"
+        f"  {'lag':>9} {'xy after lag mm':>15}\n"
+    )
     for f in a.files:
+        lag = f"{f.lag_s:.2f} s" if f.lag_s is not None else f"{f.lag_rows} rows"
         out.write(
             f"{f.name:<{w}}  {f.rows:>5}  {100 * f.mean_abs_x_m:6.2f} {100 * f.mean_abs_y_m:6.2f} "
-            f"{100 * f.mean_abs_z_m:6.2f}  {1000 * f.spatial_mean_m:6.1f} {1000 * f.spatial_p_m:6.1f}\n"
+            f"{100 * f.mean_abs_z_m:6.2f}  {1000 * f.spatial_mean_m:6.1f} {1000 * f.spatial_p_m:6.1f}"
+            f"  {lag:>9} {1000 * f.lag_xy_mean_m:15.1f}\n"
         )
     if a.groups:
         out.write("\nPer group: mean +- SD across files\n")
@@ -202,6 +218,7 @@ def format_table(a: Analysis) -> str:
 CSV_HEADER = [
     "kind", "name", "n", "x_cm", "y_cm", "z_cm", "x_sd_cm", "y_sd_cm", "z_sd_cm",
     "spatial_mean_mm", "spatial_sd_mm", "spatial_p_mm", "spatial_max_mm",
+    "lag_rows", "lag_s", "xy_after_lag_mm",
 ]  # fmt: skip
 
 
@@ -216,7 +233,8 @@ def to_csv_text(a: Analysis) -> str:
             + [f"{100 * v:.6f}" for v in (f.mean_abs_x_m, f.mean_abs_y_m, f.mean_abs_z_m)]
             + ["", "", ""]
             + [f"{1000 * f.spatial_mean_m:.4f}", "", f"{1000 * f.spatial_p_m:.4f}"]
-            + [f"{1000 * f.spatial_max_m:.4f}"]
+            + [f"{1000 * f.spatial_max_m:.4f}", f.lag_rows]
+            + ["" if f.lag_s is None else f"{f.lag_s:.3f}", f"{1000 * f.lag_xy_mean_m:.4f}"]
         )
     for g in a.groups:
         wr.writerow(
@@ -224,7 +242,7 @@ def to_csv_text(a: Analysis) -> str:
             + [f"{100 * v:.6f}" for v in g.mean_xyz_m]
             + [f"{100 * v:.6f}" for v in g.sd_xyz_m]
             + [f"{1000 * g.spatial_mean_m:.4f}", f"{1000 * g.spatial_sd_m:.4f}"]
-            + [f"{1000 * g.spatial_p_mean_m:.4f}", ""]
+            + [f"{1000 * g.spatial_p_mean_m:.4f}", "", "", "", ""]
         )
     return buf.getvalue()
 

@@ -19,6 +19,9 @@ class ResultsConfig:
     spatial_percentile: float = fld(
         95.0, "%", "percentile of the spatial error reported with the mean"
     )
+    max_lag_rows: int = fld(
+        150, "rows", "largest estimate-behind-command shift searched for the lag"
+    )
     histogram_bins: int = fld(40, "", "bins of the error histograms")
     figure_dpi: int = fld(110, "dpi", "resolution of report figures")
     replay_fps: float = fld(30.0, "Hz", "frame rate of the 3D replay animation")

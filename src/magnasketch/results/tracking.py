@@ -194,3 +194,16 @@ def spatial_errors_m(tp: TrackedPath) -> np.ndarray:
     """(N,) xy distance (m) from each estimate to the commanded path (its runs as polylines)."""
     lines = [tp.ref[r, :2] for r in tp.runs()]
     return distance_to_polylines(tp.est[:, :2], lines)
+
+
+def best_lag(tp: TrackedPath, max_rows: int = 150) -> tuple[int, float]:
+    """(k, mean xy error m) for the shift of k rows (estimate behind the command) that minimises
+    the mean xy distance between ``est[i + k]`` and ``ref[i]``: how much of the temporal error is
+    plain lag. k = 0 when nothing is gained."""
+    e, r = tp.est[:, :2], tp.ref[:, :2]
+    best = (0, float(np.linalg.norm(e - r, axis=1).mean()))
+    for k in range(1, min(max_rows, len(e) // 2) + 1):
+        d = float(np.linalg.norm(e[k:] - r[: len(r) - k], axis=1).mean())
+        if d < best[1]:
+            best = (k, d)
+    return best
