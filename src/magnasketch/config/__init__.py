@@ -92,7 +92,11 @@ def _paper() -> Config:
         paper_magnet_force_N=2.0,
         friction_mu=0.08,
     )
-    return Config(preset="paper", model=model, mpc=MPCConfig(horizon=75, affine_correction=False))
+    return Config(
+        preset="paper",
+        model=model,
+        mpc=MPCConfig(horizon=75, linearization="hover", affine_correction=False, substeps=1),
+    )
 
 
 def _paper_free() -> Config:
@@ -225,6 +229,10 @@ def _validate(cfg: Config, source: str) -> None:
         raise UserError(f"{source}: model.u_min must be below model.u_max")
     if cfg.mpc.horizon < 2 or cfg.mpc.horizon > 500:
         raise UserError(f"{source}: mpc.horizon must be between 2 and 500, got {cfg.mpc.horizon}")
+    if not 1 <= cfg.mpc.substeps <= 50:
+        raise UserError(f"{source}: mpc.substeps must be between 1 and 50")
+    if cfg.mpc.linearization not in ("reference", "hover"):
+        raise UserError(f"{source}: mpc.linearization must be 'reference' or 'hover'")
     if cfg.mpc.terminal not in ("lqr", "q"):
         raise UserError(f"{source}: mpc.terminal must be 'lqr' or 'q'")
 

@@ -51,7 +51,7 @@ class ModelParams:
     magnet_decay_m: float = fld(0.003, "m", "pull falls as (d/(d+gap))^2 with this d")
     friction_mu: float = fld(0.08, "1", "Coulomb friction coefficient, stylus tip on the board")
     friction_smoothing_mps: float = fld(
-        0.005, "m/s", "friction ramps as tanh(v/v_s) below this tip speed"
+        0.01, "m/s", "friction ramps as tanh(v/v_s) below this tip speed"
     )
     paper_magnet_force_N: float = fld(2.0, "N", "'paper' contact: constant downward magnet force")
 
@@ -75,6 +75,15 @@ class MPCConfig:
     terminal: str = fld("lqr", "", "terminal cost: 'lqr' (infinite-horizon P) or 'q' (10 Q)")
     linearize_preload_m: float = fld(
         0.002, "m", "stylus preload of the in-contact linearisation point"
+    )
+    linearization: str = fld(
+        "reference",
+        "",
+        "'reference': exact Jacobians along the reference (LTV, default); 'hover': one hover "
+        "linearisation for all steps (the paper's approach, cached condensed QP)",
+    )
+    substeps: int = fld(
+        2, "", "RK4 steps per MPC step in the nonlinear model (stiff stylus contact needs 2+)"
     )
     affine_correction: bool = fld(
         True,

@@ -17,7 +17,7 @@ from magnasketch.config import Config
 from magnasketch.errors import SolverError, UserError
 from magnasketch.model import params as P
 from magnasketch.model.attitude import difference, quat_conj, quat_mul, thrust_attitude
-from magnasketch.model.dynamics import contact_batch, rk4_step, state_derivative
+from magnasketch.model.dynamics import contact_batch, rk4_steps, state_derivative
 from magnasketch.model.dynamics import step_each as rollout_each
 from magnasketch.model.equilibrium import hover
 from magnasketch.model.linearize import LinearModel, dlqr, linearize
@@ -73,7 +73,7 @@ def consistent(ref: Reference, rtol: float = 0.2) -> tuple[Reference, str | None
     scale = max(float(np.abs(v_pos).max()), 1e-6)
     if float(np.abs(ref.vel - v_pos).max()) <= rtol * scale:
         return ref, None
-    acc = np.gradient(v_pos, ref.dt, axis=0)
+    acc = _smooth(np.gradient(v_pos, ref.dt, axis=0), 7)
     note = (
         "reference velocities do not match its positions (max "
         f"{np.abs(ref.vel).max():.3g} m/s written, {scale:.3g} m/s implied): using velocities "
@@ -82,36 +82,63 @@ def consistent(ref: Reference, rtol: float = 0.2) -> tuple[Reference, str | None
     return replace(ref, vel=v_pos, acc=acc), note
 
 
-def reference_states(ref: Reference, p: np.ndarray, iterations: int = 3) -> np.ndarray:
+def _smooth(a: np.ndarray, taps: int) -> np.ndarray:
+    """Centred moving average along axis 0 (edges repeat): tames finite-difference spikes."""
+    pad = taps // 2
+    ap = np.concatenate([np.repeat(a[:1], pad, axis=0), a, np.repeat(a[-1:], pad, axis=0)])
+    c = np.cumsum(np.vstack([np.zeros((1, a.shape[1])), ap]), axis=0)
+    return (c[taps:] - c[:-taps]) / taps
+
+
+MAX_REFERENCE_TILT_RAD = np.radians(20.0)
+
+
+def reference_states(ref: Reference, p: np.ndarray, iterations: int = 4) -> np.ndarray:
     """Dynamically consistent full 13-states (T, 13) for a reference of ink positions.
 
     ``ref.pos`` is where the stylus should draw (for a level drone at rest, the state position
     itself). The attitude points the thrust along m (a + g z) - F_contact (differential flatness,
     with the stylus's normal, magnet and friction forces at that state) with the reference yaw; the
     body rates follow from consecutive attitudes; the centre of mass is shifted horizontally so that
-    the tilted, deflected stylus tip (not the body) lands on the reference. Iterated because the
+    the tilted, deflected stylus tip (not the body) lands on the reference, with the velocity of the
+    shifted path. The attitude keeps the reference's acceleration: differentiating the shift again
+    would invert the tip's pendulum coupling (x_tip = x - (L/g) d2x/dt2), singular near sqrt(g/L);
+    the neglected term is of order (L/g)^2 d4x/dt4, microns for a drawing. Iterated because the
     contact force depends on the state.
     """
     n = len(ref)
+    dt = ref.dt
     X = np.zeros((n, 13))
     X[:, 0:3] = ref.pos
     X[:, 3] = 1.0
     X[:, 7:10] = ref.vel
+    acc = ref.acc
     level = np.array([p[P.TIPX], p[P.TIPY]])
     g = np.array([0.0, 0.0, p[P.GRAV]])
-    for _ in range(iterations):
-        contact = contact_batch(X, p)
-        f = p[P.MASS] * (ref.acc + g) - contact[:, 5:8]
+    physical = int(p[P.CONTACT]) == 2
+    for _ in range(iterations if physical else 1):
+        # contact forces for the planned tip motion: rates and the shift's velocity would feed back
+        # into friction, whose direction is ill-defined at rest
+        Xc = X.copy()
+        Xc[:, 7:10] = ref.vel
+        Xc[:, 10:13] = 0.0
+        contact = contact_batch(Xc, p)
+        f = p[P.MASS] * (acc + g) - contact[:, 5:8]
+        horiz = np.linalg.norm(f[:, 0:2], axis=1)
+        cap = np.maximum(f[:, 2], 1e-9) * np.tan(MAX_REFERENCE_TILT_RAD)
+        f[:, 0:2] *= np.minimum(1.0, cap / np.maximum(horiz, 1e-12))[:, None]
         q = thrust_attitude(f / p[P.MASS] - g, ref.yaw, p[P.GRAV])
         X[:, 3:7] = q
         if n > 1:
             dq = quat_mul(quat_conj(q[:-1]), q[1:])
-            w = 2.0 * dq[:, 1:4] * np.sign(dq[:, 0:1]) / ref.dt
+            w = 2.0 * dq[:, 1:4] * np.sign(dq[:, 0:1]) / dt
             X[:-1, 10:13] = w
             X[-1, 10:13] = w[-1]
-        if int(p[P.CONTACT]) == 2:  # a physical stylus: put its tip, not the body, on the path
-            tip = contact_batch(X, p)[:, 0:2] - X[:, 0:2]
+        if physical and n > 2:  # put the tip, not the body, on the path
+            Xc[:, 3:7] = q
+            tip = contact_batch(Xc, p)[:, 0:2] - X[:, 0:2]
             X[:, 0:2] = ref.pos[:, 0:2] + level - tip
+            X[:, 7:9] = np.gradient(X[:, 0:2], dt, axis=0)
     return X
 
 
@@ -246,8 +273,7 @@ def track(
     ref, note = consistent(ref)
     t_start = time.perf_counter()
     mpc, lin, p = build_mpc(cfg, horizon)
-    N, h = mpc.N, cfg.mpc.dt_s
-    base, r, c, ur = prepare_windows(ref, cfg, mpc, lin)
+    h = cfg.mpc.dt_s
     xref = reference_states(ref, p)
     T = len(ref)
     X = np.empty((T, 13))
@@ -256,6 +282,42 @@ def track(
     times = np.empty(T)
     iters = np.empty(T, dtype=int)
     kkt = np.empty(T)
+    if cfg.mpc.linearization == "reference":
+        _track_ltv(ref, cfg, mpc, p, X, U, times, iters, kkt, progress)
+    else:
+        base, r, c, ur = prepare_windows(ref, cfg, mpc, lin)
+        _track_hover(
+            mpc, lin, p, base, r, c, ur, X, U, times, iters, kkt, progress, h, cfg.mpc.substeps
+        )
+    acc = np.array([state_derivative(X[k], U[k], p)[7:10] for k in range(T)])
+    err = np.linalg.norm(X[:, 0:3] - ref.pos, axis=1)
+    tip_err = None
+    down = ref.pen > 0.5
+    if int(p[P.CONTACT]) == 2 and down.any():
+        ink = contact_batch(X, p)[:, 0:2] - p[[P.TIPX, P.TIPY]]
+        tip_err = float(np.linalg.norm(ink[down] - ref.pos[down, 0:2], axis=1).mean())
+    m = cfg.model
+    sat = int(np.sum(np.any((U <= m.u_min + 1e-9) | (U >= m.u_max - 1e-9), axis=1)))
+    summary = TrackSummary(
+        steps=T,
+        horizon=mpc.N,
+        pos_err_mean_m=float(err.mean()),
+        pos_err_max_m=float(err.max()),
+        pos_err_mean_after_m=float(err[min(50, T - 1) :].mean()),
+        saturated_steps=sat,
+        solve_median_s=float(np.median(times)),
+        solve_p99_s=float(np.percentile(times, 99)),
+        total_s=time.perf_counter() - t_start,
+        max_iterations=int(iters.max()),
+        max_kkt_residual=float(kkt.max()),
+        tip_err_mean_m=tip_err,
+    )
+    return Trajectory(t=ref.t.copy(), x=X, acc=acc, u=U), replace(summary, note=note)
+
+
+def _track_hover(mpc, lin, p, base, r, c, ur, X, U, times, iters, kkt, progress, h, ns) -> None:  # type: ignore[no-untyped-def]
+    """Receding horizon with the cached hover-linearised condensed QP."""
+    N, T = mpc.N, len(X)
     warm = np.zeros(4 * N)
     first = True
     m_ = mpc
@@ -281,30 +343,49 @@ def track(
         warm[:-4] = dU[4:]
         warm[-4:] = dU[-4:]
         if k + 1 < T:
-            X[k + 1] = rk4_step(X[k], U[k], p, h)
+            X[k + 1] = rk4_steps(X[k], U[k], p, h / ns, ns)
         if progress is not None and (k % 25 == 0 or k == T - 1):
             progress(k + 1, T)
-    acc = np.array([state_derivative(X[k], U[k], p)[7:10] for k in range(T)])
-    err = np.linalg.norm(X[:, 0:3] - ref.pos, axis=1)
-    tip_err = None
-    down = ref.pen > 0.5
-    if int(p[P.CONTACT]) == 2 and down.any():
-        ink = contact_batch(X, p)[:, 0:2] - p[[P.TIPX, P.TIPY]]
-        tip_err = float(np.linalg.norm(ink[down] - ref.pos[down, 0:2], axis=1).mean())
+
+
+def _track_ltv(ref, cfg, mpc, p, X, U, times, iters, kkt, progress) -> None:  # type: ignore[no-untyped-def]
+    """Receding horizon with the model linearised along the reference (see mpc/ltv.py)."""
+    from magnasketch.mpc.ltv import _difference, ltv_step, reference_model
+
+    N, T, h = mpc.N, len(X), cfg.mpc.dt_s
+    xref = reference_states(ref, p)
+    xpad = np.vstack([xref, np.repeat(xref[-1:], N + 1, axis=0)])
+    xpad[T:, 7:13] = 0.0
+    upad = reference_inputs(xpad, p, h)
+    ns = cfg.mpc.substeps
+    A, B, d = reference_model(xpad, upad, p, h, ns)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(d))):
+        raise SolverError(
+            "the model linearised along the reference is not finite: the stylus contact is too stiff "
+            "for the MPC step; raise mpc.substeps or lower planning.preload_m"
+        )
     m = cfg.model
-    sat = int(np.sum(np.any((U <= m.u_min + 1e-9) | (U >= m.u_max - 1e-9), axis=1)))
-    summary = TrackSummary(
-        steps=T,
-        horizon=N,
-        pos_err_mean_m=float(err.mean()),
-        pos_err_max_m=float(err.max()),
-        pos_err_mean_after_m=float(err[min(50, T - 1) :].mean()),
-        saturated_steps=sat,
-        solve_median_s=float(np.median(times)),
-        solve_p99_s=float(np.percentile(times, 99)),
-        total_s=time.perf_counter() - t_start,
-        max_iterations=int(iters.max()),
-        max_kkt_residual=float(kkt.max()),
-        tip_err_mean_m=tip_err,
-    )
-    return Trajectory(t=ref.t.copy(), x=X, acc=acc, u=U), replace(summary, note=note)
+    lo, hi = m.u_min - upad, m.u_max - upad
+    for k in range(T):
+        t0 = time.perf_counter()
+        try:
+            du, status, it, res = ltv_step(
+                A, B, d, mpc.Q, mpc.Qf, mpc.R, k, N, _difference(X[k], xpad[k]),
+                lo[k : k + N].ravel(), hi[k : k + N].ravel(), mpc.tol, mpc.max_iter,
+            )  # fmt: skip
+        except np.linalg.LinAlgError:
+            raise SolverError(
+                f"QP at step {k} is ill-conditioned (the drone has left the reference far behind): "
+                "check the reference's speed and acceleration against the preset"
+            ) from None
+        times[k] = time.perf_counter() - t0
+        if status != OPTIMAL:
+            raise SolverError(
+                f"QP at step {k} not solved exactly: {STATUS_NAMES[status]} (KKT residual {res:.2e})"
+            )
+        iters[k], kkt[k] = it, res
+        U[k] = upad[k] + du[0]
+        if k + 1 < T:
+            X[k + 1] = rk4_steps(X[k], U[k], p, h / ns, ns)
+        if progress is not None and (k % 25 == 0 or k == T - 1):
+            progress(k + 1, T)
