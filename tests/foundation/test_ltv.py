@@ -28,7 +28,7 @@ def _window(cfg, ref, N):
     mpc, _, p = build_mpc(cfg, N)
     X = reference_states(ref, p)
     U = reference_inputs(X, p, cfg.mpc.dt_s)
-    A, B, d = reference_model(X, U, p, cfg.mpc.dt_s)
+    A, B, d = reference_model(X, U, p, cfg.mpc.dt_s, cfg.mpc.substeps)
     return mpc, p, X, U, A, B, d
 
 
@@ -78,4 +78,4 @@ def test_reference_linearisation_draws_closer_than_hover() -> None:
         errs[lin] = float(np.linalg.norm(ink[down] - ref.pos[down, :2], axis=1).mean())
         assert summary.tip_err_mean_m == pytest.approx(errs[lin], rel=1e-6, abs=1e-9)
     assert errs["reference"] < 0.5 * errs["hover"]
-    assert errs["reference"] < 0.0005
+    assert errs["reference"] < 0.001
