@@ -222,3 +222,13 @@ def test_radio_latency_and_loss(tmp_path: Path) -> None:
     assert b.sp.pos[0] == pytest.approx(a.sp.pos[0] - 0.005)
     c = run(radio_loss=0.5)
     assert c.status == "ok" and c.sp.kind == "position"  # half lost: still well under the watchdog
+
+
+def test_paper_preset_cannot_take_off(tmp_path: Path) -> None:
+    """The paper's constant 2 N magnet is 4x the Crazyflie's thrust: the run says so."""
+    from magnasketch.config import load_config
+    from magnasketch.sim.sequence import fly_lowlevel
+
+    res = fly_lowlevel(load_config("paper"), line_trajectory(50), tmp_path, noise="none")
+    assert res.status.startswith("failed: did not take off")
+    assert json.loads((tmp_path / "metrics.json").read_text())["status"] == res.status

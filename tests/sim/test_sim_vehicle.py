@@ -97,7 +97,7 @@ def test_stop_setpoint_in_the_air_falls(cfg):
     # free fall once the propellers have spun down (first-order lag tau)
     assert 0.5 * 9.8 * (t - tau) ** 2 - 0.003 < drop < 0.5 * 9.8 * t**2
     cf.advance(0.5)
-    assert cf.crashed and "floor" in cf.status  # ~3 m/s into the floor
+    assert cf.crashed and "too fast" in cf.status  # ~3 m/s onto the board
 
 
 def test_watchdog_cuts_motors_two_seconds_after_streaming_stops(cfg):

@@ -18,6 +18,7 @@ from magnasketch.firmware.mellinger import mellinger_step
 from magnasketch.firmware.pid import attitude_rate_step
 from magnasketch.firmware.power import distribute, pwm_to_u
 from magnasketch.model.dynamics import contact_info, rk4_step
+from magnasketch.model.params import GRAV, KT, MASS
 
 MODE_OFF, MODE_PID, MODE_MELLINGER = 0, 1, 2
 # command vector layout (set by the Python side every 10 ms)
@@ -43,6 +44,15 @@ def euler_legacy_deg(q):  # type: ignore[no-untyped-def]
     pitch = math.asin(sp)
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return np.array([math.degrees(roll), -math.degrees(pitch), math.degrees(yaw)])
+
+
+@njit(cache=True)
+def _record(x, p, out, i):  # type: ignore[no-untyped-def]
+    c = contact_info(x, p)
+    out[i, O_TIPX] = c[0]
+    out[i, O_TIPY] = c[1]
+    out[i, O_GAP] = c[4]
+    out[i, O_NORMAL] = c[3]
 
 
 @njit(cache=True)
@@ -95,18 +105,16 @@ def run_ticks(  # type: ignore[no-untyped-def]
             x[8] = 0.0
             if x[9] < 0:
                 x[9] = 0.0
-            # standing on its legs: level, keep the heading
-            yaw = math.atan2(2 * (x[3] * x[6] + x[4] * x[5]), 1 - 2 * (x[5] ** 2 + x[6] ** 2))
-            x[3] = math.cos(yaw / 2)
-            x[4] = 0.0
-            x[5] = 0.0
-            x[6] = math.sin(yaw / 2)
-            x[10] = 0.0
-            x[11] = 0.0
-            x[12] = 0.0
-        c = contact_info(x, p)
-        out[i, O_TIPX] = c[0]
-        out[i, O_TIPY] = c[1]
-        out[i, O_GAP] = c[4]
-        out[i, O_NORMAL] = c[3]
+            # resting on its legs (motors carry less than half the weight): level, keep the
+            # heading; with more thrust it may tilt, so the attitude integrators do not wind up
+            if p[KT] * (u[0] + u[1] + u[2] + u[3]) < 0.5 * p[MASS] * p[GRAV]:
+                yaw = math.atan2(2 * (x[3] * x[6] + x[4] * x[5]), 1 - 2 * (x[5] ** 2 + x[6] ** 2))
+                x[3] = math.cos(yaw / 2)
+                x[4] = 0.0
+                x[5] = 0.0
+                x[6] = math.sin(yaw / 2)
+                x[10] = 0.0
+                x[11] = 0.0
+                x[12] = 0.0
+        _record(x, p, out, i)
     return x, flags

@@ -103,7 +103,16 @@ def _takeoff(run: _Runner, cfg: Config) -> bool:
     if not run.wait(0.2, "idle"):
         return False
     run.cf.hl_takeoff(sc.seq_takeoff_height_m, sc.seq_takeoff_duration_s)
-    return run.wait(sc.seq_takeoff_duration_s + sc.seq_settle_s, "takeoff")
+    if not run.wait(sc.seq_takeoff_duration_s + sc.seq_settle_s, "takeoff"):
+        return False
+    z = float(run.cf.true_state()[2])
+    if z < run.cf.floor_z + 0.5 * (sc.seq_takeoff_height_m - run.cf.floor_z):
+        run.cf.abort(
+            f"failed: did not take off (z = {z:.3f} m after {sc.seq_takeoff_duration_s:g} s; "
+            "is the thrust below the weight plus the contact pull?)"
+        )
+        return False
+    return True
 
 
 def _land(run: _Runner, cfg: Config) -> None:

@@ -212,7 +212,7 @@ class VirtualCrazyflie:
         sc, fl = self.cfg.sim, self.cfg.flight
         reason = ""
         if flags & S.F_CRASH_FLOOR:
-            reason = "hit the floor too fast"
+            reason = "hit the board too fast (landing gear)"
         elif normal > sc.crash_normal_force_N:
             reason = f"hit the board hard ({normal:.1f} N)"
         elif self.tilt_deg() > sc.crash_tilt_deg:
@@ -227,6 +227,12 @@ class VirtualCrazyflie:
             self.crashed = True
             self.status = f"crashed: {reason} at t = {self.t:.2f} s"
             self.pwm[:] = 0.0
+
+    def abort(self, status: str) -> None:
+        """End the flight here: motors off from now on, ``status`` as given."""
+        self.crashed = True
+        self.status = status
+        self.pwm[:] = 0.0
 
     # ------------------------------------------------------------------ firmware frame (100 Hz)
     def _frame(self) -> None:
