@@ -216,6 +216,7 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
             raw = skeleton_text_strokes(
                 text, o.font, notes, method=o.skeleton, spur_px=o.spur_px, smooth_px=o.smooth_px
             )
+            # the default font's capitals are about 0.7 of its size in pixels
             y_down, mpu = True, o.text_height_m / (0.7 * RENDER_PX)
     fit = "contain" if fit == "auto" else fit
     strokes = geometry.clean_strokes(raw, what, o.max_abs_coordinate)
