@@ -17,6 +17,16 @@ Interface (used by the simulator sequences and the CRTP-over-UDP ``sim-server``)
     cf.motors() -> (4,) PWM ratios in [0, 1];  cf.true_state() -> (13,) [r, q (wxyz), v, w]
     cf.contact() -> dict(tip=(x, y, z), normal_force_N=..., inking=bool)
     cf.crashed, cf.status;  cf.board.render_png(path);  cf.log_row(mode) -> FLIGHTLOG_HEADER row
+    cf.abort(status)                      # end the flight (motors off), e.g. a sequence's failure
+    cf.floor_z                            # CoM height of the drone standing on the (real) board
+
+Extra keyword: ``ink_extent=(xmin, xmax, ymin, ymax)`` (m) for the ink image; by default the board
+of ``cfg.board`` centred on the origin. Commands arriving through the simulated radio take effect
+at the next 10 ms firmware frame (plus ``sim.radio_latency_s``/``radio_jitter_s``; streamed
+setpoints are lost with probability ``sim.radio_loss``). Crash rules: tilt beyond
+``sim.crash_tilt_deg``, board normal force beyond ``sim.crash_normal_force_N``, landing gear
+hitting the board faster than ``sim.crash_speed_mps``, leaving ``flight.volume_min/max_m``; after
+a crash the motors stay off and ``status`` says why.
 
 :func:`quantize_full_state` applies what the radio transport does to a full-state setpoint (int16
 of mm, mm/s, mm/s^2 and mrad/s, truncated; the quaternion through cflib's 32-bit compression).
