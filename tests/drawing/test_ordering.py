@@ -77,6 +77,8 @@ def test_ordering_is_a_permutation_with_reversals(raw, method) -> None:
     assert total_length(out) == total_length(strokes) or np.isclose(
         total_length(out), total_length(strokes)
     )
+    greedy = order_strokes(strokes, (0.0, 0.0), "greedy")
+    assert pen_up_length(out, (0, 0)) <= pen_up_length(greedy, (0, 0)) + 1e-9
 
 
 def test_simplify_drops_collinear_points_and_keeps_corners() -> None:

@@ -200,3 +200,12 @@ def test_fuzzed_masks_cover_the_skeleton_without_redrawing(mask: np.ndarray, gro
     assert all(np.isfinite(s).all() and len(s) >= 2 for s in strokes)
     # every skeleton adjacency at most once, plus the junction centroid detours
     assert drawn <= chain + 2.0 * len(strokes) + 2.0 * len(P) ** 0.5 + 1e-9
+
+
+def test_sixteen_bit_grey_png(tmp_path: Path) -> None:
+    im = np.full((100, 200), 60000, np.uint16)
+    im[45:55, 20:180] = 1000
+    p = tmp_path / "g16.png"
+    Image.fromarray(im).save(p)
+    (s,) = _strokes(p)
+    assert np.ptp(s[:, 0]) == pytest.approx(0.150, abs=0.012)

@@ -18,7 +18,7 @@ MAX_PIXELS = 40_000_000
 
 def load_grey(path: Path) -> np.ndarray:
     """Grey levels 0..255 (float), transparent areas composited onto white."""
-    from PIL import Image, UnidentifiedImageError
+    from PIL import Image, ImageOps, UnidentifiedImageError
 
     try:
         with Image.open(path) as im:
@@ -28,6 +28,11 @@ def load_grey(path: Path) -> np.ndarray:
                     "downscale it first"
                 )
             im.load()
+            im = ImageOps.exif_transpose(im)  # phone photos: apply the stored orientation
+            if im.mode in ("I", "I;16", "I;16B", "I;16L", "F"):  # 16-bit / float grey
+                a = np.asarray(im, dtype=np.float64)
+                lo, hi = float(a.min()), float(a.max())
+                return (a - lo) * (255.0 / (hi - lo)) if hi > lo else np.full(a.shape, 255.0)
             rgba = np.asarray(im.convert("RGBA"), dtype=np.float64)
     except UserError:
         raise
