@@ -18,6 +18,7 @@ from tempfile import TemporaryDirectory
 
 import numpy as np
 from PIL import Image
+from scipy.ndimage import binary_dilation
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "flight"))
 from helpers import fast_config, figure8  # noqa: E402
@@ -67,9 +68,10 @@ def main() -> None:
               f"{m['spatial_error_mean_m'] * 1000:>9.1f}/{m['spatial_error_p95_m'] * 1000:<10.1f} "
               f"{m['coverage']:>8.2f} {wall:>7.1f} {simt:>6.1f}")  # fmt: skip
     a, b = rows["in-process"][4], rows["udp+cflib"][4]
+    near = (a & binary_dilation(b, iterations=6)).sum() / a.sum()
     print(
-        f"ink overlap (pixels inked on both / inked in-process): {(a & b).sum() / a.sum():.2f}; "
-        f"inked pixels udp / in-process: {b.sum() / a.sum():.2f}"
+        f"ink: in-process pixels within 3 mm of udp ink: {near:.2f}; exact overlap "
+        f"{(a & b).sum() / a.sum():.2f}; inked pixels udp / in-process: {b.sum() / a.sum():.2f}"
     )
     r_udp = rows["udp+cflib"][0]
     if r_udp.pacing:

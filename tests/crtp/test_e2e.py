@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from helpers import fast_config, figure8
 from PIL import Image
+from scipy.ndimage import binary_dilation
 
 from magnasketch.crtp.record import MOTORS_OFF
 from magnasketch.flight.board import BoardPose
@@ -68,8 +69,9 @@ def test_figure8_over_udp_matches_in_process(serve, tmp_path) -> None:  # noqa: 
     for png in (tmp_path / "server" / "ink.png", tmp_path / "udp" / "ink.png"):
         ink1 = _ink(png)  # the server's board, and the client's redrawn from the logged tip
         assert ink1.sum() > 0.5 * ink0.sum() > 0
-        inter = (ink0 & ink1).sum() / ink0.sum()  # the same figure in the same place
-        assert inter > 0.3, (png, inter)
+        near = binary_dilation(ink1, iterations=6)  # within 3 mm (0.5 mm pixels)
+        inter = (ink0 & near).sum() / ink0.sum()  # the same figure in the same place
+        assert inter > 0.8, (png, inter)
     m0 = compute_metrics(
         read_flight_log(tmp_path / "inproc.csv"), strokes_from_trajectory(traj.pos)
     )
