@@ -200,6 +200,7 @@ def run_draw(
         hover_u=float(in_contact(cfg.model, cfg.planning.preload_m)[1][0]),
         u_bounds=(cfg.model.u_min, cfg.model.u_max),
         title=f"Magnasketch: {spec}",
+        cfg=cfg.results,
     )
     if reused:
         say(f"reused unchanged stages: {', '.join(reused)} (delete {out / CACHE} to redo them)")

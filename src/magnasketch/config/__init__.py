@@ -18,6 +18,7 @@ from magnasketch.config.drawing import BoardConfig, DrawingConfig
 from magnasketch.config.flight import FlightConfig
 from magnasketch.config.model import PAPER_KT_N, ModelParams, MPCConfig
 from magnasketch.config.planning import PlanningConfig
+from magnasketch.config.results import ResultsConfig
 from magnasketch.config.sim import SimConfig
 from magnasketch.errors import UserError
 
@@ -30,6 +31,7 @@ __all__ = [
     "PlanningConfig",
     "SimConfig",
     "FlightConfig",
+    "ResultsConfig",
     "PRESETS",
     "DEFAULT_PRESET",
     "load_config",
@@ -51,6 +53,7 @@ class Config:
     planning: PlanningConfig = field(default_factory=PlanningConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     flight: FlightConfig = field(default_factory=FlightConfig)
+    results: ResultsConfig = field(default_factory=ResultsConfig)
 
     @property
     def warnings(self) -> list[str]:
