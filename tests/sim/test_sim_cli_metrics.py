@@ -232,3 +232,22 @@ def test_paper_preset_cannot_take_off(tmp_path: Path) -> None:
     res = fly_lowlevel(load_config("paper"), line_trajectory(50), tmp_path, noise="none")
     assert res.status.startswith("failed: did not take off")
     assert json.loads((tmp_path / "metrics.json").read_text())["status"] == res.status
+
+
+def test_mellinger_uses_the_feedforward_the_pid_drops(tmp_path: Path) -> None:
+    """Same circle, same sequence: Mellinger's temporal error is a fraction of the PID's."""
+    from magnasketch.config import load_config
+    from magnasketch.sim.bench import circle_trajectory
+    from magnasketch.sim.sequence import fly_lowlevel
+
+    cfg = load_config(overrides={"sim": {"mel_mass_thrust": 0.0}})
+    traj = circle_trajectory(800, r=0.08, period_s=8.0)
+    te = {}
+    for c in ("pid", "mellinger"):
+        res = fly_lowlevel(cfg, traj, tmp_path / c, controller=c, noise="none")
+        assert res.status == "ok"
+        te[c] = np.hypot(
+            res.metrics["temporal_error_mean_m"]["x"], res.metrics["temporal_error_mean_m"]["y"]
+        )
+    assert te["pid"] > 0.03  # ~ v / Kp = 6 cm/s / 2 per s
+    assert te["mellinger"] < 0.35 * te["pid"]

@@ -66,7 +66,11 @@ class SimConfig:
         (60000.0, 12000.0, 500.0, 1500.0), "PWM", "yaw (kR, kw, ki_m, i-range)"
     )
     mel_mass_kg: float = fld(0.0, "kg", "Mellinger mass parameter (0 = the model's total mass)")
-    mel_mass_thrust: float = fld(132000.0, "PWM/N", "Mellinger thrust scale, newtons to PWM")
+    mel_mass_thrust: float = fld(
+        132000.0,
+        "PWM/N",
+        "Mellinger thrust scale, newtons to PWM (0 = match the motor curve at hover)",
+    )
 
     # --- motors, battery ---
     motor_model: str = fld("quadratic", "", "PWM to thrust: 'quadratic' (CF2.0 sys-id) or 'linear'")

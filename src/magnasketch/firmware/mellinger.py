@@ -27,15 +27,18 @@ S_IX, S_IY, S_IZ, S_IMX, S_IMY, S_IMZ, S_PREV_EX, S_PREV_EY = range(8)
 N_MEL_STATE = 8
 
 
-def mellinger_gains(cfg: SimConfig, model_mass_kg: float) -> np.ndarray:
-    """The gains vector (mass 0 in the config means the model's total mass)."""
+def mellinger_gains(
+    cfg: SimConfig, model_mass_kg: float, hover_pwm_per_N: float = 0.0
+) -> np.ndarray:
+    """The gains vector. Config mass 0 means the model's total mass; config massThrust 0 means
+    ``hover_pwm_per_N`` (hover PWM per motor / weight: the motor curve's own scale at hover)."""
     g = np.zeros(N_MEL_GAINS)
     g[KP_XY : IR_XY + 1] = cfg.mel_pos_xy
     g[KP_Z : IR_Z + 1] = cfg.mel_pos_z
     g[KR_XY : KDW_RP + 1] = cfg.mel_att_xy
     g[KR_Z : IRM_Z + 1] = cfg.mel_att_z
     g[MASS] = cfg.mel_mass_kg if cfg.mel_mass_kg > 0 else model_mass_kg
-    g[MASS_THRUST] = cfg.mel_mass_thrust
+    g[MASS_THRUST] = cfg.mel_mass_thrust if cfg.mel_mass_thrust > 0 else hover_pwm_per_N
     return g
 
 

@@ -59,7 +59,7 @@ from magnasketch.firmware.commander import (
 )
 from magnasketch.firmware.mellinger import N_MEL_STATE, mellinger_gains, mellinger_reset
 from magnasketch.firmware.pid import N_ATT_STATE, PositionController, attitude_gains
-from magnasketch.firmware.power import motor_params
+from magnasketch.firmware.power import hover_pwm, motor_params
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES
 from magnasketch.model import params as P
 from magnasketch.sim.board import InkBoard
@@ -147,7 +147,10 @@ class VirtualCrazyflie:
         self.poscon = PositionController(sc, FRAME_HZ)
         self.att_g = attitude_gains(sc)
         self.att_s = np.zeros(N_ATT_STATE)
-        self.mel_g = mellinger_gains(sc, float(self.p[P.MASS]))
+        weight = float(self.p[P.MASS] * self.p[P.GRAV])
+        self.mel_g = mellinger_gains(
+            sc, float(self.p[P.MASS]), hover_pwm(sc, self.model.kt_N, weight) / weight
+        )
         self.mel_s = np.zeros(N_MEL_STATE)
         mellinger_reset(self.mel_s)
         self.motor_p = motor_params(sc, self.model.kt_N)
