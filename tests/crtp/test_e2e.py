@@ -268,3 +268,14 @@ def test_setpoints_arrive_in_the_board_frame_scalar_last(serve, tmp_path) -> Non
     q_xyzw = [*q_wxyz[1:], q_wxyz[0]]
     assert abs(abs(float(np.dot(q, q_xyzw))) - 1) < 1e-4  # scalar last, same rotation
     np.testing.assert_allclose(rates, [0.1, -0.2, 0.3], atol=2e-3)  # rad/s through mrad/s
+
+
+def test_fly_with_no_drone_there_fails_in_one_line(tmp_path) -> None:  # noqa: ANN001
+    traj_path = tmp_path / "f8.csv"
+    write_trajectory(figure8(), traj_path)
+    uri = f"udp://127.0.0.1:{_free_port()}"
+    p = subprocess.run([MAGNASKETCH, "fly", str(traj_path), "--uri", uri, "-o", str(tmp_path / "r")],
+                       capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip().splitlines() == [p.stderr.strip()]  # one line
+    assert p.stderr.startswith(f"error: cannot connect to {uri}")

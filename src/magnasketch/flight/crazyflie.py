@@ -75,7 +75,9 @@ class CflibBackend:
         import cflib.crtp
         from cflib.crazyflie import Crazyflie
 
-        logging.getLogger("cflib.crazyflie.toccache").setLevel(logging.ERROR)
+        root = logging.getLogger("cflib")
+        if not root.handlers:  # cflib logs tracebacks we turn into one-line errors ourselves
+            root.addHandler(logging.NullHandler())
         self._raise_priority()
         cflib.crtp.init_drivers()
         cf = Crazyflie(rw_cache=None)
