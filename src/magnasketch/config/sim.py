@@ -89,7 +89,7 @@ class SimConfig:
         0.0005, "m", "white position noise SD per axis (0.7 mm RMS step-to-step)"
     )
     lighthouse_bias_m: float = fld(
-        0.005, "m", "slowly varying position bias SD per axis (absolute accuracy ~1 cm)"
+        0.003, "m", "slowly varying position bias SD per axis (Lighthouse distortion over a board)"
     )
     lighthouse_bias_tau_s: float = fld(5.0, "s", "correlation time of the bias")
     velocity_noise_mps: float = fld(0.003, "m/s", "white velocity-estimate noise SD per axis")
