@@ -111,9 +111,15 @@ def test_paper_point_lists_split_into_the_right_strokes(paper_dir: Path) -> None
     wp = paper_dir / "waypoints"
     for name in ("kitty.csv", "human.csv", "cloud_input.csv"):
         d = load_drawing(str(wp / name), CFG)
-        assert len(d.strokes) == 1, name  # one outline each (the head is human_head.csv)
+        assert len(d.strokes) == 1, name  # one outline each (human.csv has no head)
         s = d.strokes[0]
         assert np.allclose(s[0], s[-1])  # the outline is closed
+    # the figure with its head: the pen-up move (z lifted) separates head and body
+    d = load_drawing(str(wp / "human_head.csv"), CFG, fit="none", **BIG)
+    assert len(d.strokes) == 2
+    head, body = sorted(d.strokes, key=lambda s: np.ptp(s[:, 1]))
+    assert np.ptp(head, axis=0) == pytest.approx([0.050, 0.075], abs=1e-4)  # an ellipse
+    assert np.ptp(body[:, 1]) > 0.2 and head[:, 1].min() > body[:, 1].min() + 0.15
     # the paper's TSP-ordered skeleton pixels of "acsi": jumps between letters are lifts
     d = load_drawing(str(wp / "acsi_text.csv"), CFG)
     assert len(d.strokes) == 5

@@ -64,6 +64,9 @@ class DrawingConfig:
         4.0, "1", "point lists: a gap over this many median spacings starts a new stroke"
     )
     points_y_down: bool = fld(True, "", "point lists are in SVG pixel units with y down")
+    points_lift_z_m: float = fld(
+        0.002, "m", "point lists with a z column: rows higher than this are pen-up moves"
+    )
     points_close_factor: float = fld(
         2.0, "1", "close a point-list stroke whose ends are within this many median spacings"
     )

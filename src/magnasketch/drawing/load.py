@@ -47,6 +47,7 @@ class DrawOptions:
     split_factor: float
     close_factor: float
     points_y_down: bool
+    points_lift_z_m: float
     max_abs_coordinate: float
 
     @classmethod
@@ -78,6 +79,7 @@ class DrawOptions:
             split_factor=d.points_split_factor,
             close_factor=d.points_close_factor,
             points_y_down=d.points_y_down,
+            points_lift_z_m=d.points_lift_z_m,
             max_abs_coordinate=d.max_abs_coordinate,
         )
         names = {f.name for f in dataclasses.fields(cls)}
@@ -198,7 +200,12 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
         from magnasketch.drawing.points import point_list
 
         pl = point_list(
-            Path(arg), o.split_factor, o.close_factor, o.points_y_down, o.max_abs_coordinate
+            Path(arg),
+            o.split_factor,
+            o.close_factor,
+            o.points_y_down,
+            o.max_abs_coordinate,
+            o.points_lift_z_m,
         )
         raw, y_down, mpu = pl.strokes, pl.y_down, pl.metres_per_unit
     else:

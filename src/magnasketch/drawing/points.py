@@ -4,7 +4,8 @@ The Coordinator tool wrote evenly spaced points along an SVG outline, in SVG pix
 with no pen lifts: a jump between sub-paths is just a gap much larger than the usual spacing.
 A gap over ``split_factor`` times the median spacing starts a new stroke. A stroke whose ends are
 within ``close_factor`` median spacings is closed. A file whose header also has a ``z`` column
-(the paper's waypoint files) is taken as board metres with y up.
+(the paper's waypoint files) is taken as board metres with y up, and its lifted rows
+(z above the lift threshold) are pen-up moves between strokes.
 """
 
 from __future__ import annotations
@@ -29,8 +30,9 @@ class PointList:
     metres_per_unit: float
 
 
-def read_points_csv(path: Path) -> tuple[np.ndarray, bool]:
-    """(N, 2) points and whether the header marks a metres, y-up waypoint file."""
+def read_points_csv(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """(N, 2) points, and the z column (m) when the header names one (a metres, y-up
+    waypoint file of the paper), else None."""
     try:
         text = path.read_text(encoding="utf-8-sig")
     except OSError as e:
@@ -41,28 +43,31 @@ def read_points_csv(path: Path) -> tuple[np.ndarray, bool]:
     rows = [ln for ln in rows if ln and not ln.startswith("#")]
     if not rows:
         raise UserError(f"{path} is empty: it should hold one 'x,y' point per line")
-    ix, iy, metres = 0, 1, False
+    ix, iy, iz = 0, 1, -1
     first = [c.strip().strip('"').lower() for c in _SPLIT.split(rows[0]) if c.strip()]
     if not _is_number(first[0] if first else ""):
         if "x" in first and "y" in first:
             ix, iy = first.index("x"), first.index("y")
-        metres = "z" in first
+        iz = first.index("z") if "z" in first else -1
         rows = rows[1:]
-    need = max(ix, iy) + 1
+    need = max(ix, iy, iz) + 1
     pts = np.empty((len(rows), 2))
+    z = np.zeros(len(rows))
     for k, ln in enumerate(rows):
         cells = [c for c in _SPLIT.split(ln) if c]
         if len(cells) < need:
             raise UserError(f"{path} line {k + 2}: expected x,y numbers, got {ln[:60]!r}")
         try:
             pts[k] = float(cells[ix]), float(cells[iy])
+            if iz >= 0:
+                z[k] = float(cells[iz])
         except ValueError:
             raise UserError(f"{path} line {k + 2}: {ln[:60]!r} is not a pair of numbers") from None
     if len(pts) < 2:
         raise UserError(f"{path} has fewer than two points: nothing to draw")
-    if not np.isfinite(pts).all():
+    if not (np.isfinite(pts).all() and np.isfinite(z).all()):
         raise UserError(f"{path} has NaN or infinite coordinates: fix or remove those rows")
-    return pts, metres
+    return pts, (z if iz >= 0 else None)
 
 
 def _is_number(s: str) -> bool:
@@ -93,20 +98,34 @@ def split_points(pts: np.ndarray, split_factor: float, close_factor: float) -> l
 
 
 def point_list(
-    path: Path, split_factor: float, close_factor: float, y_down: bool, max_abs: float = 1e9
+    path: Path,
+    split_factor: float,
+    close_factor: float,
+    y_down: bool,
+    max_abs: float = 1e9,
+    lift_z_m: float = 0.002,
 ) -> PointList:
-    """Read and split a point CSV (see module doc)."""
+    """Read and split a point CSV (see module doc). With a z column, rows above ``lift_z_m``
+    are pen-up moves: they separate strokes and are not drawn."""
     from magnasketch.drawing.svg import PX_M
 
     if split_factor <= 1:
         raise UserError("points split factor must be above 1 (median spacings)")
-    pts, metres = read_points_csv(path)
+    pts, z = read_points_csv(path)
     if np.abs(pts).max() > max_abs:
         raise UserError(
             f"{path} has coordinates beyond {max_abs:g} (e.g. {np.abs(pts).max():.3g}): "
             "rescale the points to sensible units"
         )
-    if metres:
+    runs = [pts]
+    if z is not None:
         y_down = False
-    strokes = split_points(pts, split_factor, close_factor)
+        down = z <= lift_z_m
+        edges = np.flatnonzero(np.diff(np.r_[0, down.astype(np.int8), 0]))
+        runs = [pts[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
+        if not runs:
+            raise UserError(
+                f"{path}: every point is lifted above z = {lift_z_m:g} m: nothing drawn"
+            )
+    strokes = [s for run in runs for s in split_points(run, split_factor, close_factor)]
     return PointList(strokes, y_down, PX_M if y_down else 1.0)
