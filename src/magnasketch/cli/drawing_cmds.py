@@ -116,9 +116,15 @@ def strokes_cmd(
         typer.secho(f"note: {n}", fg="yellow", err=True)
     start_m = opts["start_m"] or cfg.drawing.start_xy_m
     png = preview_png_bytes(drawing, start_m=start_m) if preview is not None else None  # type: ignore[arg-type]
-    write_strokes_svg(drawing, output)
-    if preview is not None and png is not None:
-        atomic_write_bytes(preview, png)
+    for target in (output, preview):
+        if target is not None and target.is_dir():
+            raise UserError(f"{target} is a folder: give a file name for the output")
+    try:
+        write_strokes_svg(drawing, output)
+        if preview is not None and png is not None:
+            atomic_write_bytes(preview, png)
+    except OSError as e:
+        raise UserError(f"cannot write {e.filename or output}: {e.strerror}") from None
     stats = drawing.summary()
     if as_json:
         typer.echo(json.dumps(stats))
