@@ -5,6 +5,24 @@ PID through the paper's low-level sequence, and its HL baseline on the same wayp
 the simulated and the real mean |estimate - commanded| per axis (cm) and their ratio.
 
     .venv/bin/python benchmarks/calibration.py [--seeds 3] [--preset cf21] [--config my.toml]
+
+Findings (defaults of ``[sim]``; stock CF2 gains, nothing fitted to the error sizes):
+- The temporal error is lag: the PID drops the setpoint's velocity and acceleration, so the
+  drone trails the reference by ~1/Kp_pos + 1/(g Kp_vel) ~ 0.7 s (sim), the same order as the real
+  logs (best-fit lag 0.5-0.7 s).
+- The real low-level streaming loop ran slower than 100 Hz: the real lag measured in *rows* is
+  ~0.73x the simulated one at 100 Hz for figure-8 x and both circle axes (~13.3 ms per row);
+  ``sim.ll_loop_overhead_s = 0.0033`` models that host overhead (the HL rows match with 0).
+- Stylus friction (mu 0.08 on ~0.03-0.09 N) adds ~30% to the xy error; a stronger magnet or more
+  friction raises x and y together.
+- z: every setpoint-mode change resets the PIDs and thrustBase (36000) is below this heavier
+  drone's hover PWM (~42500 with the CF2.0 motor curve), so the drone sags onto its stylus after
+  the HL -> low-level handover; in contact the soft z loop (~0.6 N/m proportional vs a 20 N/m arm)
+  leaves the Lighthouse bias visible as z error. The sim z errors are 0.5-1x the real ones.
+- Not explained: the real figure-8 y error (0.65x in sim). The real drone lags 15-22 rows more in y
+  than in x on the figure-8 (LL and HL) and shows gain > 1 at the figure's 2nd harmonic (the y
+  motion), i.e. an underdamped response the sim does not have; estimate delay, motor lag, velocity
+  filtering, friction and magnet pull do not reproduce it without breaking the circle.
 """
 
 from __future__ import annotations
