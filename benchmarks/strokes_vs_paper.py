@@ -75,6 +75,8 @@ def double_drawn_share(strokes: list[np.ndarray]) -> float:
 
 def main() -> None:
     folder = Path(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT
+    if not (folder / "hello.png").exists():
+        sys.exit(f"the paper's images are not in {folder}: pass their folder as the argument")
     print(
         f"{'image':16} {'route':8} {'strokes':>7} {'lifts':>5} {'pen-up px':>9} "
         f"{'drawn px':>9} {'vs paper':>8} {'cover':>6} {'twice':>6}"
