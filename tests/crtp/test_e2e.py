@@ -279,3 +279,16 @@ def test_fly_with_no_drone_there_fails_in_one_line(tmp_path) -> None:  # noqa: A
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert p.stderr.strip().splitlines() == [p.stderr.strip()]  # one line
     assert p.stderr.startswith(f"error: cannot connect to {uri}")
+
+
+def test_drawing_on_the_board_counts_as_airborne() -> None:
+    from magnasketch.crtp.server import VirtualCrazyflieServer
+
+    v = VirtualCrazyflie(fast_config(), seed=6)
+    srv = VirtualCrazyflieServer(v, port=0)  # not started: nothing moves
+    try:
+        assert not srv.airborne()  # standing on its legs
+        v.x[2] = 0.0  # hovering with the stylus on the board (motors carry it)
+        assert srv.airborne()
+    finally:
+        srv._sock.close()

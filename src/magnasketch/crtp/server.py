@@ -38,6 +38,7 @@ from magnasketch.flight.board import BoardPose
 
 DEFAULT_PORT = 19850
 PROTOCOL_VERSION = 10
+AIRBORNE_M = 0.003
 _MAGIC = b"Bitcraze Crazyflie"
 
 
@@ -143,11 +144,14 @@ class VirtualCrazyflieServer:
 
     # ----- state -----
     def airborne(self) -> bool:
-        """True when the vehicle is off the ground (true height 2 cm above where it started)."""
+        """True when the vehicle is off the floor it started on (3 mm above it).
+
+        A drone drawing with its stylus on the board counts as airborne: its motors hold it up.
+        """
         status = str(getattr(self.vehicle, "status", ""))
         if status.startswith(("crashed", "landed")):
             return False
-        return float(self.vehicle.true_state()[2]) > self.ground_z + 0.02
+        return float(self.vehicle.true_state()[2]) > self.ground_z + AIRBORNE_M
 
     def sim_time(self) -> float:
         """The vehicle's clock (s)."""
