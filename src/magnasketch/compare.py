@@ -50,7 +50,6 @@ def _paper_cfg(name: str, user: Config, drawing: str) -> Config:
         base,
         mpc=dataclasses.replace(base.mpc, horizon=horizon),
         planning=dataclasses.replace(user.planning, profile="finite-difference"),
-        board=user.board,
         drawing=user.drawing,
         sim=user.sim,
         flight=user.flight,
@@ -80,6 +79,8 @@ def run_compare(
         raise UserError("--seeds must be at least 1")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    paper_board = dataclasses.replace(cfg, board=preset("paper").board)
+    cfg = paper_board
     rows: list[dict[str, Any]] = []
     inks: dict[tuple[str, str], Path] = {}
     total = len(drawings) * len(methods) * seeds
@@ -88,7 +89,8 @@ def run_compare(
     advance = ctx.__enter__() if ctx else (lambda d, t: None)
     try:
         for dname in drawings:
-            drawing = load_drawing(drawing_spec(dname), cfg)
+            # the paper's board, so its shapes keep their size, for every method alike
+            drawing = load_drawing(drawing_spec(dname), paper_board)
             strokes = list(drawing.strokes)
             for method in methods:
                 mcfg = (

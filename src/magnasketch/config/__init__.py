@@ -99,6 +99,7 @@ def _paper() -> Config:
         preset="paper",
         model=model,
         mpc=MPCConfig(horizon=75, linearization="hover", affine_correction=False, substeps=1),
+        board=BoardConfig(width_m=0.50, height_m=0.35),  # the paper's shapes at full size
     )
 
 
