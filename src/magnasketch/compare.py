@@ -36,6 +36,8 @@ DRAWINGS = {
 }
 METHODS = ("hl", "mpc-free", "mpc-magnet", "ours")
 PAPER_HORIZON = {"figure8": 75, "circle": 75}
+PAPER_TIMED = ("figure8", "circle", "cloud")
+PAPER_DRAWING_S = 10.0
 
 
 def drawing_spec(name: str) -> str:
@@ -98,6 +100,12 @@ def run_compare(
                     if method == "ours"
                     else _paper_cfg("paper" if method == "mpc-magnet" else "paper-free", cfg, dname)
                 )
+                if method != "ours" and dname in PAPER_TIMED:
+                    # the paper drew each test shape as 1000 evenly spaced points, one per 10 ms
+                    speed = drawing.pen_down_m / PAPER_DRAWING_S
+                    mcfg = dataclasses.replace(
+                        mcfg, planning=dataclasses.replace(mcfg.planning, speed_mps=speed)
+                    )
                 ref = plan(drawing, mcfg).reference
                 traj = None
                 if method != "hl":
@@ -110,7 +118,7 @@ def run_compare(
                         res = fly_lowlevel(cfg, traj, run_dir, seed=seed, strokes=strokes,
                                            controller=cfg.sim.controller)  # fmt: skip
                     m = res.metrics
-                    rows.append(_row(dname, method, seed, m, ref))
+                    rows.append(_row(dname, method, seed, m, res.log_path))
                     inks.setdefault((dname, method), res.ink_path)
                     done += 1
                     advance(done, total)
@@ -122,9 +130,13 @@ def run_compare(
     return rows
 
 
-def _row(drawing: str, method: str, seed: int, m: dict[str, Any], ref: Any) -> dict[str, Any]:
+def _row(drawing: str, method: str, seed: int, m: dict[str, Any], log_path: Path) -> dict[str, Any]:
+    from magnasketch.flightlog import MODES, read_flight_log
+
     te = m.get("temporal_error_mean_m") or {}
-    pen = np.asarray(ref.pen) > 0.5
+    log = read_flight_log(log_path)
+    t, draw = log.col("t"), log.col("mode") == MODES.index("draw")
+    drawing_s = float(t[draw][-1] - t[draw][0]) if draw.sum() > 1 else math.nan
     return {
         "drawing": drawing,
         "method": method,
@@ -137,7 +149,7 @@ def _row(drawing: str, method: str, seed: int, m: dict[str, Any], ref: Any) -> d
         "spatial_p95_mm": 1000 * float(m.get("spatial_error_p95_m", math.nan)),
         "coverage_pct": 100 * float(m.get("coverage", math.nan)),
         "stray_ink_mm": 1000 * float(m.get("stray_ink_m", math.nan)),
-        "drawing_s": float(pen.sum()) * float(ref.dt) if pen.any() else float(ref.t[-1]),
+        "drawing_s": drawing_s,
     }
 
 
