@@ -131,11 +131,12 @@ def run_compare(
 
 
 def _row(drawing: str, method: str, seed: int, m: dict[str, Any], log_path: Path) -> dict[str, Any]:
-    from magnasketch.flightlog import read_flight_log
+    from magnasketch.flightlog import MODES, read_flight_log
 
     te = m.get("temporal_error_mean_m") or {}
     log = read_flight_log(log_path)
-    t, inking = log.col("t"), log.col("ink") > 0.5  # first ink to last ink
+    t = log.col("t")
+    inking = (log.col("ink") > 0.5) & (log.col("mode") == MODES.index("draw"))
     drawing_s = float(t[inking][-1] - t[inking][0]) if inking.sum() > 1 else math.nan
     return {
         "drawing": drawing,
