@@ -41,7 +41,7 @@ through the firmware's power distribution and the motor curve of :mod:`magnasket
 from __future__ import annotations
 
 import math
-from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
@@ -60,48 +60,16 @@ from magnasketch.firmware.commander import (
 from magnasketch.firmware.mellinger import N_MEL_STATE, mellinger_gains, mellinger_reset
 from magnasketch.firmware.pid import N_ATT_STATE, PositionController, attitude_gains
 from magnasketch.firmware.power import hover_pwm, motor_params
-from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES
 from magnasketch.model import params as P
 from magnasketch.sim.board import InkBoard
 from magnasketch.sim.sensors import LighthouseEstimator
+from magnasketch.sim.telemetry import Telemetry
+from magnasketch.sim.transport import Radio, quantize_full_state
+
+__all__ = ["VirtualCrazyflie", "quantize_full_state", "CONTROLLERS"]
 
 CONTROLLERS = {"pid": 1, "mellinger": 2}
 FRAME_HZ = 100.0
-
-
-def quantize_full_state(
-    pos: np.ndarray,
-    vel: np.ndarray,
-    acc: np.ndarray,
-    quat_xyzw: np.ndarray,
-    rates_radps: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """What the firmware decodes from cflib's ``send_full_state_setpoint`` for these values."""
-
-    def q16(v: np.ndarray) -> np.ndarray:
-        mm = np.trunc(np.asarray(v, float) * 1000.0)
-        return np.clip(mm, -32767, 32767) / 1000.0
-
-    return q16(pos), q16(vel), q16(acc), _quat_roundtrip(quat_xyzw), q16(rates_radps)
-
-
-def _quat_roundtrip(q: np.ndarray) -> np.ndarray:
-    """Smallest-three quaternion compression (9 bits + sign per component), then decompression."""
-    q = np.asarray(q, float)
-    q = q / np.linalg.norm(q)
-    i = int(np.argmax(np.abs(q)))
-    if q[i] < 0:
-        q = -q
-    out = np.zeros(4)
-    s = 0.0
-    for j in range(4):
-        if j == i:
-            continue
-        mag = min(int(abs(q[j]) * math.sqrt(2.0) * 511 + 0.5), 511)
-        out[j] = math.copysign(mag / 511 / math.sqrt(2.0), q[j])
-        s += out[j] ** 2
-    out[i] = math.sqrt(max(0.0, 1.0 - s))
-    return out
 
 
 def _yaw_of_quat_xyzw(q: np.ndarray) -> float:
@@ -109,7 +77,7 @@ def _yaw_of_quat_xyzw(q: np.ndarray) -> float:
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-class VirtualCrazyflie:
+class VirtualCrazyflie(Telemetry):
     """A simulated Crazyflie standing on the board at ``start_xy`` (see the module doc)."""
 
     def __init__(
@@ -163,7 +131,7 @@ class VirtualCrazyflie:
         self.sp = Setpoint(NULL)
         self._out = np.zeros((self.ticks_per_frame, S.N_OUT))
         self._last_contact = np.zeros(S.N_OUT)
-        self._radio: deque[tuple[float, object]] = deque()
+        self.radio = Radio(sc, self.rng)
         self._motor_on_s = 0.0
         self.params: dict[str, float] = {
             "stabilizer.controller": float(CONTROLLERS[controller]),
@@ -250,9 +218,7 @@ class VirtualCrazyflie:
     # ------------------------------------------------------------------ firmware frame (100 Hz)
     def _frame(self) -> None:
         t = self.t
-        while self._radio and self._radio[0][0] <= t + 1e-12:
-            _, fn = self._radio.popleft()
-            fn()  # type: ignore[operator]
+        self.radio.deliver(t)
         pos, vel = self.estimator.update(self.x[0:3], self.x[7:10])
         yaw = self._yaw_true()
         self.commander.tell_state(pos, vel, yaw)
@@ -309,20 +275,8 @@ class VirtualCrazyflie:
         c[S.C_XYABS] = 0.0 if sp.kind == LEVEL else 1.0
 
     # ------------------------------------------------------------------ commander inputs
-    def _send(self, fn: object, streamed: bool = False) -> None:
-        sc = self.cfg.sim
-        if streamed and sc.radio_loss > 0 and self.rng.random() < sc.radio_loss:
-            return
-        delay = sc.radio_latency_s + (
-            self.rng.uniform(0, sc.radio_jitter_s) if sc.radio_jitter_s > 0 else 0.0
-        )
-        if delay <= 0:
-            fn()  # type: ignore[operator]
-            return
-        arrive = self.t + delay
-        if self._radio and arrive < self._radio[-1][0]:
-            arrive = self._radio[-1][0]  # the link keeps packet order
-        self._radio.append((arrive, fn))
+    def _send(self, fn: Callable[[], object], streamed: bool = False) -> None:
+        self.radio.send(self.t, fn, streamed)
 
     def setpoint_full_state(
         self,
@@ -394,91 +348,3 @@ class VirtualCrazyflie:
     def get_param(self, name: str) -> float:
         """Read a firmware parameter (KeyError for unknown names)."""
         return self.params[name]
-
-    # ------------------------------------------------------------------ telemetry
-    def _yaw_true(self) -> float:
-        w, x, y, z = self.x[3:7]
-        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-    def tilt_deg(self) -> float:
-        """Angle between body z and world z (deg)."""
-        w, x, y, z = self.x[3:7]
-        c = 1 - 2 * (x * x + y * y)
-        return math.degrees(math.acos(max(-1.0, min(1.0, c))))
-
-    def euler_deg(self) -> tuple[float, float, float]:
-        """True roll, pitch, yaw (deg, ZYX, standard signs)."""
-        e = S.euler_legacy_deg(self.x[3:7])
-        return float(e[0]), float(-e[1]), float(e[2])
-
-    @property
-    def vbat(self) -> float:
-        """Battery voltage (V): slow discharge while flying plus a drop with the load."""
-        sc = self.cfg.sim
-        load = float(self.pwm.mean()) / 65535.0
-        return sc.battery_full_V - sc.battery_sag_Vps * self._motor_on_s - sc.battery_load_V * load
-
-    def estimate(self) -> dict[str, float]:
-        """The onboard estimate as logged by the firmware."""
-        e = self.estimator
-        w, x, y, z = self.x[3:7]
-        var = e.variance
-        return {
-            "stateEstimate.x": float(e.pos[0]),
-            "stateEstimate.y": float(e.pos[1]),
-            "stateEstimate.z": float(e.pos[2]),
-            "stateEstimate.vx": float(e.vel[0]),
-            "stateEstimate.vy": float(e.vel[1]),
-            "stateEstimate.vz": float(e.vel[2]),
-            "stateEstimate.qx": float(x),
-            "stateEstimate.qy": float(y),
-            "stateEstimate.qz": float(z),
-            "stateEstimate.qw": float(w),
-            "kalman.varPX": float(var[0]),
-            "kalman.varPY": float(var[1]),
-            "kalman.varPZ": float(var[2]),
-            "pm.vbat": self.vbat,
-        }
-
-    def motors(self) -> np.ndarray:
-        """(4,) motor PWM ratios in [0, 1] (M1..M4)."""
-        return self.pwm / 65535.0
-
-    def true_state(self) -> np.ndarray:
-        """(13,) true state [r, q (scalar first), v, w] in the board frame."""
-        return self.x.copy()
-
-    def _contact_now(self) -> np.ndarray:
-        from magnasketch.model.dynamics import contact_info
-
-        c = contact_info(self.x, self.p)
-        return np.array([c[0], c[1], c[4], c[3]])
-
-    def contact(self) -> dict[str, object]:
-        """Stylus tip (board frame, m; z on the board when touching), normal force (N), inking."""
-        c = self._last_contact
-        gap = float(c[S.O_GAP])
-        tipz = self.board_offset_m + gap
-        return {
-            "tip": (float(c[S.O_TIPX]), float(c[S.O_TIPY]), tipz),
-            "normal_force_N": float(c[S.O_NORMAL]),
-            "inking": gap < self.cfg.sim.ink_gap_m,
-        }
-
-    def log_row(self, mode: str | int) -> list[float]:
-        """One row of :data:`magnasketch.flightlog.FLIGHTLOG_HEADER` for the current instant."""
-        mi = MODES.index(mode) if isinstance(mode, str) else int(mode)
-        sp = self.sp
-        nan = math.nan
-        spv = [nan] * 6 if sp.is_null else [*sp.pos, *sp.vel]
-        e = self.estimator
-        r, pch, yw = self.euler_deg()
-        c = self.contact()
-        tip = c["tip"]
-        row = [
-            self.t, float(mi), *spv, *e.pos, *e.vel, *self.x[0:3], *self.x[3:7], r, pch, yw,
-            *self.motors(), self.vbat, c["normal_force_N"], tip[0], tip[1], tip[2],  # type: ignore[index]
-            1.0 if c["inking"] else 0.0,
-        ]  # fmt: skip
-        assert len(row) == len(FLIGHTLOG_HEADER)
-        return [float(v) for v in row]
