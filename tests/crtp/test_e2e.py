@@ -169,7 +169,11 @@ def test_ctrl_c_while_drawing_lands_without_motors_off_in_air(serve, tmp_path) -
     log = read_flight_log(tmp_path / "run" / "log.csv")
     assert MODES.index("abort") in log.col("mode")
     assert (tmp_path / "run" / "flight.json").is_file()
-    assert srv.record.count("full_state") < 150 + 60 + 30  # streaming stopped soon after Ctrl-C
+    # the drawing stopped at once: what was streamed after the Ctrl-C is a vertical lift
+    fs = np.array(
+        [i.args for i in srv.record.items()[n_at_interrupt + 10 :] if i.kind == "full_state"]
+    )
+    assert len(fs) > 10 and np.ptp(fs[:, :2], axis=0).max() < 0.005 and np.ptp(fs[:, 2]) > 0.03
 
 
 @pytest.mark.parametrize("bad", ["nope.csv", "malformed"])

@@ -34,6 +34,8 @@ class FlightConfig:
     descend_speed_mps: float = fld(0.05, "m/s", "speed of the descent to the first point")
     hold_s: float = fld(1.0, "s", "stream the first point this long before drawing")
     lift_height_m: float = fld(0.05, "m", "lift this far up after the last point (or on abort)")
+    lift_speed_mps: float = fld(0.1, "m/s", "low-level lift off the board before the handover")
+    lift_timeout_s: float = fld(3.0, "s", "keep pulling up this long at most until off the board")
     land_speed_mps: float = fld(0.2, "m/s", "high-level landing speed")
     settle_s: float = fld(0.3, "s", "wait this long after each high-level move")
     land_at_takeoff: bool = fld(True, "", "land where the drone took off (else at landing_xy_m)")

@@ -100,6 +100,7 @@ class FlightSequence:
         self.result = FlightResult(status="idle")
         self._send_times: list[float] = []
         self._start = np.zeros(3)
+        self._streaming = False
 
     # ----- public -----
     def request_abort(self, reason: str) -> None:
@@ -170,7 +171,7 @@ class FlightSequence:
                 self._hl_go("descend", approach, yaw0, fc.goto_speed_mps)
             self._hl_go("descend", first, yaw0, fc.descend_speed_mps)
             self._stream()
-            self._handover("lift", np.array([last[0], last[1], last[2] + fc.lift_height_m]))
+            self._lift("lift")
         except _Abort:
             self._abort_lift()
         self._land(hover_z, yaw0)
@@ -220,51 +221,87 @@ class FlightSequence:
 
     def _stream(self) -> None:
         """Hold the first sample ``hold_s``, then stream every sample once, deadline-paced."""
-        b, traj, dt = self.b, self.traj, self.dt
-        q_xyzw = np.column_stack([traj.quat[:, 1:4], traj.quat[:, 0]])
-        n_hold = int(round(self.fc.hold_s / dt))
-        n = n_hold + len(traj)
+        traj, n_hold = self.traj, int(round(self.fc.hold_s / self.dt))
+        idx = np.concatenate([np.zeros(n_hold, int), np.arange(len(traj))])
+        vel, acc = traj.vel[idx].copy(), traj.acc[idx].copy()
+        vel[:n_hold] = acc[:n_hold] = 0.0
+        q_xyzw = np.column_stack([traj.quat[idx, 1:4], traj.quat[idx, 0]])
+        modes = ["hold"] * n_hold + ["draw"] * len(traj)
+        self._stream_setpoints(modes, traj.pos[idx], vel, acc, q_xyzw, traj.rates[idx], True)
+
+    def _stream_setpoints(self, modes, pos, vel, acc, q_xyzw, rates, abortable) -> None:  # noqa: ANN001
+        """Send row k of the arrays at ``start + k dt`` (deadline-paced; late rows are skipped)."""
+        b, dt = self.b, self.dt
         t_start = self._next
-        k = 0
+        k, n = 0, len(pos)
         while k < n:
             deadline = t_start + k * dt
             b.sleep_until(deadline)
             late = b.clock() - deadline
             if late > self.fc.max_late_s:  # fell behind: drop samples rather than burst them
-                skip = int(late / dt)
-                self.result.skipped_setpoints += skip
-                k += skip
-                continue
-            i = max(k - n_hold, 0)
-            self._mode = "hold" if k < n_hold else "draw"
-            vel = traj.vel[i] if k >= n_hold else np.zeros(3)
-            acc = traj.acc[i] if k >= n_hold else np.zeros(3)
-            b.send_full_state(traj.pos[i], vel, acc, q_xyzw[i], traj.rates[i])
+                skip = min(int(late / dt), n - 1 - k)
+                if skip > 0:
+                    self.result.skipped_setpoints += skip
+                    k += skip
+                    continue
+            self._mode = modes[k]
+            b.send_full_state(pos[k], vel[k], acc[k], q_xyzw[k], rates[k])
+            self._streaming = True
             self._send_times.append(b.clock())
-            self._sp_pos, self._sp_vel = traj.pos[i], vel
+            self._sp_pos, self._sp_vel = pos[k], vel[k]
             self._next = deadline + dt
             self._tick(wait=False)
-            if self._abort_reason is not None:
+            if abortable and self._abort_reason is not None:
                 raise _Abort
             k += 1
 
-    def _handover(self, mode: str, target: np.ndarray) -> None:
-        """Low-level -> high-level: the go_to is issued, then notify-stop (never a stop setpoint)."""
+    def _lift(self, mode: str) -> None:
+        """Low-level lift off the board (no mode change, so no PID reset in contact), then hand
+        over to the high-level commander in the air: go_to issued, then notify-stop."""
+        fc, dt = self.fc, self.dt
+        p0 = np.asarray(self._sp_pos, float).copy()
         tel = self._latest()
-        dur = max(float(np.linalg.norm(target - tel.pos)) / self.fc.goto_speed_mps, 0.5)
+        if not np.all(np.isfinite(p0)):
+            p0 = tel.pos.copy()
+        target = self._inside_volume(p0 + [0.0, 0.0, fc.lift_height_m])
+        d = target - p0
+        dur = max(float(np.linalg.norm(d)) / fc.lift_speed_mps, 0.3)
+        n_move, n_hold = int(np.ceil(dur / dt)), int(np.ceil(fc.settle_s / dt))
+        s = np.minimum(np.arange(1, n_move + n_hold + 1) / n_move, 1.0)[:, None]
+        pos = p0 + (10 * s**3 - 15 * s**4 + 6 * s**5) * d
+        vel = (30 * s**2 - 60 * s**3 + 30 * s**4) / dur * d
+        yaw = yaw_of(self.traj.quat[-1])
+        q = np.tile([0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)], (len(s), 1))
+        zeros = np.zeros((len(s), 3))
+        self._stream_setpoints([mode] * len(s), pos, vel, zeros, q, zeros, False)
+        # the magnet and the stylus arm hold the drone on the board until the position integrators
+        # build up: keep the target until it is clear, so the next move does not drag the stylus
+        clear_z = p0[2] + 0.5 * (target[2] - p0[2])
+        t_end = self.b.clock() + fc.lift_timeout_s
+        while self._latest().pos[2] < clear_z and self.b.clock() < t_end:
+            hold = np.tile(target, (10, 1))
+            self._stream_setpoints([mode] * 10, hold, zeros[:10], zeros[:10], q[:10], zeros[:10],
+                                   False)  # fmt: skip
+        if self._latest().pos[2] < clear_z:
+            self._event(f"{mode}: still on the board after {fc.lift_timeout_s:g} s, going on")
         self._mode = mode
+        self.b.hl_go_to(target, yaw, 0.5)
+        self.b.notify_setpoint_stop(fc.handover_valid_ms)
+        self._streaming = False
         self._sp_pos, self._sp_vel = target, np.full(3, math.nan)
-        self.b.hl_go_to(target, yaw_of(self.traj.quat[-1]), dur)
-        self.b.notify_setpoint_stop(self.fc.handover_valid_ms)
-        self._event(f"{mode}: handed back to the high-level commander")
-        self._wait(dur + self.fc.settle_s, abortable=False)
+        self._event(f"{mode}: lifted off the board, handed back to the high-level commander")
+        self._wait(0.5 + fc.settle_s, abortable=False)
 
     def _abort_lift(self) -> None:
         self._event(f"aborting: {self._abort_reason}")
+        if self._streaming:
+            self._lift("abort")
+            return
         tel = self._latest()
         target = tel.pos + [0.0, 0.0, self.fc.lift_height_m]
         target[2] = max(target[2], self._start[2] + self.fc.lift_height_m)
-        self._handover("abort", self._inside_volume(target))
+        yaw = yaw_of(self.traj.quat[0])
+        self._hl_go_nonabort("abort", self._inside_volume(target), yaw, self.fc.goto_speed_mps)
 
     def _inside_volume(self, p_board: np.ndarray) -> np.ndarray:
         """``p_board`` moved (in the world frame) into the flight volume."""
