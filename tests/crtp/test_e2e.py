@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import fast_config, figure8
+from helpers import fast_config, figure8, with_pos
 from PIL import Image
 from scipy.ndimage import binary_dilation
 
@@ -41,6 +41,11 @@ def _draw_error(log_path: Path) -> np.ndarray:
     log = read_flight_log(log_path)
     d = log.col("mode") == MODES.index("draw")
     return np.abs(log.cols("est_x", "est_y")[d] - log.cols("sp_x", "sp_y")[d]).mean(0)
+
+
+def _raised(traj):  # noqa: ANN001, ANN202
+    """``traj`` 5 cm above the board: free flight, for tests about commands rather than ink."""
+    return with_pos(traj, traj.pos + [0.0, 0.0, 0.05])
 
 
 def _ink(path: Path) -> np.ndarray:
@@ -87,9 +92,9 @@ def test_figure8_over_udp_matches_in_process(serve, tmp_path) -> None:  # noqa: 
 
 def test_dropped_and_delayed_packets_still_land(serve, tmp_path) -> None:  # noqa: ANN001
     cfg = fast_config()
-    v = VirtualCrazyflie(cfg, seed=3, start_xy=START)
+    v = VirtualCrazyflie(fast_config("cf21-free"), seed=3, start_xy=START)  # no board contact
     srv = serve(v, drop=0.2, delay_s=0.02, seed=1)
-    r = FlightSequence(CflibBackend(srv.uri, cfg), figure8(duration_s=3.0), cfg,
+    r = FlightSequence(CflibBackend(srv.uri, cfg), _raised(figure8(duration_s=2.0)), cfg,
                        tmp_path / "log.csv").run()  # fmt: skip
     assert r.status == "landed" and not v.crashed, v.status
     assert srv.dropped > 50 and srv.record.motors_off_in_air() == []
@@ -138,12 +143,12 @@ def test_server_killed_mid_flight_reports_lost_link_and_keeps_log(tmp_path) -> N
 def test_ctrl_c_while_drawing_lands_without_motors_off_in_air(serve, tmp_path) -> None:  # noqa: ANN001
     cfg = fast_config()
     traj_path = tmp_path / "f8.csv"
-    write_trajectory(figure8(duration_s=6.0), traj_path)
+    write_trajectory(_raised(figure8(duration_s=6.0)), traj_path)
     toml = tmp_path / "fast.toml"
     fl = {f: getattr(cfg.flight, f) for f in ("takeoff_height_m", "settle_s", "hold_s",
           "goto_speed_mps", "descend_speed_mps", "approach_height_m", "land_speed_mps")}  # fmt: skip
     toml.write_text("[flight]\n" + "".join(f"{k} = {v}\n" for k, v in fl.items()))
-    v = VirtualCrazyflie(cfg, seed=4)
+    v = VirtualCrazyflie(fast_config("cf21-free"), seed=4)  # the commands matter here, not ink
     srv = serve(v)
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(
@@ -190,7 +195,7 @@ def test_fly_refuses_bad_files_with_one_line(tmp_path, bad) -> None:  # noqa: AN
 def test_silent_link_is_reported_within_the_timeout(serve, tmp_path) -> None:  # noqa: ANN001
     """Telemetry and setpoints vanish (server alive): lost link after ~1 s, log kept."""
     cfg = fast_config()
-    v = VirtualCrazyflie(cfg, seed=5)
+    v = VirtualCrazyflie(fast_config("cf21-free"), seed=5)
     srv = serve(v)
     backend = CflibBackend(srv.uri, cfg)
     send = backend.send_full_state
@@ -203,7 +208,7 @@ def test_silent_link_is_reported_within_the_timeout(serve, tmp_path) -> None:  #
             t_silent.append(time.monotonic())
 
     backend.send_full_state = send_then_silence  # type: ignore[method-assign]
-    r = FlightSequence(backend, figure8(), cfg, tmp_path / "log.csv").run()
+    r = FlightSequence(backend, _raised(figure8()), cfg, tmp_path / "log.csv").run()
     waited = time.monotonic() - t_silent[0]
     assert r.status == "link_lost" and "no telemetry for 1 s" in r.reason
     assert 0.9 < waited < 2.5

@@ -28,8 +28,8 @@ def with_pos(traj: Trajectory, pos: np.ndarray) -> Trajectory:
     return Trajectory(t=traj.t, x=x, acc=traj.acc, u=traj.u)
 
 
-def fast_config(**flight: object):  # noqa: ANN201
-    """The default configuration with short high-level phases, for tests that fly in real time."""
+def fast_config(preset: str = "cf21", **flight: object):  # noqa: ANN201
+    """The configuration with short high-level phases, for tests that fly in real time."""
     from magnasketch.config import load_config
 
     base = {
@@ -43,4 +43,4 @@ def fast_config(**flight: object):  # noqa: ANN201
         "lift_height_m": 0.04,
     }
     base.update(flight)
-    return load_config(overrides={"flight": base})
+    return load_config(preset, overrides={"flight": base})

@@ -232,7 +232,7 @@ class KinematicStandIn:
         """The onboard estimate: stateEstimate.*, kalman.varP*, pm.vbat."""
         n = self._rng.normal(0.0, self._noise, 3) if self._noise else np.zeros(3)
         p = self.pos + n
-        var = 1e-5 + 0.02 * math.exp(-(self.t - self._reset_t) / 0.3)
+        var = 1e-5 + 0.02 * math.exp(-(self.t - self._reset_t) / 0.15)
         cz, sz = math.cos(self.yaw / 2), math.sin(self.yaw / 2)
         return {
             "stateEstimate.x": float(p[0]),
