@@ -301,3 +301,20 @@ def test_drawing_on_the_board_counts_as_airborne() -> None:
         assert srv.airborne()
     finally:
         srv._sock.close()
+
+
+def test_ctrl_c_while_connecting_stops_at_once(tmp_path) -> None:  # noqa: ANN001
+    traj_path = tmp_path / "f8.csv"
+    write_trajectory(figure8(), traj_path)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as silent:  # bound, never answers
+        silent.bind(("127.0.0.1", 0))
+        uri = f"udp://127.0.0.1:{silent.getsockname()[1]}"
+        p = subprocess.Popen([MAGNASKETCH, "fly", str(traj_path), "--uri", uri, "-o",
+                              str(tmp_path / "r")], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, text=True)  # fmt: skip
+        time.sleep(2.0)
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=10)
+    assert time.monotonic() - t0 < 3.0
+    assert p.returncode == 130 and "nothing was flown" in err

@@ -84,7 +84,11 @@ def fly_cmd(
             typer.echo(f"  {line}")
         typer.echo("dry run: all checks passed, nothing was armed")
         return
-    result = fly(traj, backend, cfg, out, on_event=lambda m: typer.echo(f"  {m}"))
+    try:
+        result = fly(traj, backend, cfg, out, on_event=lambda m: typer.echo(f"  {m}"))
+    except KeyboardInterrupt:
+        typer.secho("interrupted before take-off: nothing was flown", fg="yellow", err=True)
+        raise typer.Exit(130) from None
     if result.pacing:
         typer.echo(result.pacing.line())
     if result.skipped_setpoints:

@@ -102,6 +102,8 @@ def fly(
     if threading.current_thread() is threading.main_thread():
 
         def on_sigint(signum: int, frame: Any) -> None:
+            if not seq.airborne:  # on the ground: stop right away (connecting, checks)
+                raise KeyboardInterrupt
             seq.request_abort("interrupted (Ctrl-C)")
 
         old = signal.signal(signal.SIGINT, on_sigint)

@@ -103,6 +103,11 @@ class FlightSequence:
         self._streaming = False
 
     # ----- public -----
+    @property
+    def airborne(self) -> bool:
+        """True from the take-off command until the motors are stopped after landing."""
+        return self._airborne
+
     def request_abort(self, reason: str) -> None:
         """Ask the flight to stop drawing and land (thread- and signal-safe)."""
         with self._abort_lock:
