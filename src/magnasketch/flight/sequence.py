@@ -15,7 +15,6 @@ No motors-off command is ever sent while airborne; every tick writes one log row
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -87,7 +86,6 @@ class FlightSequence:
         self.log_path = Path(log_path)
         self.dt = traj.dt
         self._abort_reason: str | None = None
-        self._abort_lock = threading.Lock()
         self._on_event = on_event
         self._mode = "idle"
         self._sp_pos = np.full(3, math.nan)
@@ -110,9 +108,9 @@ class FlightSequence:
 
     def request_abort(self, reason: str) -> None:
         """Ask the flight to stop drawing and land (thread- and signal-safe)."""
-        with self._abort_lock:
-            if self._abort_reason is None:
-                self._abort_reason = reason
+        # no lock: this runs inside a signal handler, which may interrupt a holder of any lock
+        if self._abort_reason is None:
+            self._abort_reason = reason
 
     def run(self) -> FlightResult:
         """Fly. Returns how it ended; raises UserError for a refused flight (nothing sent)."""
