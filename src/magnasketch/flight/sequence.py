@@ -117,7 +117,11 @@ class FlightSequence:
         plan = check_trajectory(self.traj, self.cfg, self.b.board)
         self.result.plan = plan
         self.b.connect()
-        self._log = ThreadedLogWriter(self.log_path)
+        try:
+            self._log = ThreadedLogWriter(self.log_path)
+        except BaseException:
+            self.b.close()
+            raise
         try:
             self._fly()
             self.result.status = "landed" if self._abort_reason is None else "aborted"
