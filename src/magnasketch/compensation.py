@@ -1,0 +1,169 @@
+"""Setpoints that make the onboard controller follow the trajectory: learned in the simulator.
+
+The firmware's PID ignores the velocity and acceleration of a full-state setpoint and lags a moving
+position setpoint by about half a second (the paper's 4-5 cm error). Rather than hoping it follows,
+we plan what it will do: fly the trajectory in the built-in simulator (same firmware, same stylus
+contact, no sensor noise), measure where the drone went, and move each position setpoint by the
+error seen a little later (iterative learning control with a lead and a smoothing filter). A few
+iterations make the simulated drone follow the trajectory within a fraction of a millimetre; the
+corrected setpoints are then flown (simulated with noise, or on the real drone).
+
+Only x and y are corrected: in z the stylus contact makes the response one-sided and the firmware's
+z loop already holds the preload.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from magnasketch.config import Config
+from magnasketch.errors import UserError
+from magnasketch.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class CompensationReport:
+    """Per iteration: mean xy distance of the simulated drone from the trajectory (m)."""
+
+    errors_m: list[float]
+    lead_steps: int
+    controller: str
+
+    def lines(self) -> list[str]:
+        """Human-readable summary."""
+        steps = " -> ".join(f"{e * 1e3:.2f}" for e in self.errors_m)
+        return [
+            f"setpoints learned for the {self.controller} controller in {len(self.errors_m) - 1} "
+            f"iterations (lead {self.lead_steps} steps): simulated xy error {steps} mm"
+        ]
+
+
+def smooth(a: np.ndarray, taps: int) -> np.ndarray:
+    """Centred moving average along axis 0, edges repeated (zero phase)."""
+    pad = taps // 2
+    ap = np.concatenate([np.repeat(a[:1], pad, axis=0), a, np.repeat(a[-1:], pad, axis=0)])
+    c = np.cumsum(np.vstack([np.zeros((1, a.shape[1])), ap]), axis=0)
+    return (c[taps:] - c[:-taps]) / taps
+
+
+def lag_steps(target: np.ndarray, actual: np.ndarray, max_lag: int = 150) -> int:
+    """The delay (steps) that best aligns ``actual`` (N, 2) behind ``target`` (N, 2)."""
+    n = len(target)
+    best, best_err = 0, np.inf
+    for lag in range(0, min(max_lag, n // 2)):
+        err = float(np.mean(np.sum((actual[lag:] - target[: n - lag]) ** 2, axis=1)))
+        if err < best_err:
+            best, best_err = lag, err
+    return best
+
+
+def fly_in_sim(traj: Trajectory, cfg: Config, controller: str, folder: Path) -> np.ndarray:
+    """True positions (N, 3) of the simulated drone at each streamed setpoint (no sensor noise)."""
+    from magnasketch.flightlog import MODES, read_flight_log
+    from magnasketch.sim.sequence import fly_lowlevel
+
+    fly_lowlevel(cfg, traj, folder, controller=controller, noise="none", seed=0)
+    log = read_flight_log(folder / "log.csv")
+    draw = log.col("mode") == MODES.index("draw")
+    y = log.cols("true_x", "true_y", "true_z")[draw]
+    if len(y) < len(traj):  # the run ended early (crash): pad with the last position
+        y = np.vstack(
+            [y, np.repeat(y[-1:] if len(y) else traj.pos[:1], len(traj) - len(y), axis=0)]
+        )
+    return y[: len(traj)]
+
+
+def with_positions(traj: Trajectory, pos: np.ndarray) -> Trajectory:
+    """``traj`` with its position column replaced (the setpoints to send)."""
+    x = traj.x.copy()
+    x[:, 0:3] = pos
+    return dataclasses.replace(traj, x=x)
+
+
+def fit_fir(ds: np.ndarray, dy: np.ndarray, taps: int) -> np.ndarray:
+    """Impulse response g (taps,) with dy[k] = sum_j g[j] ds[k - j], least squares over columns."""
+    blocks, rhs = [], []
+    for c in range(ds.shape[1]):
+        s, n = ds[:, c], len(ds)
+        M = np.zeros((n, taps))
+        for j in range(min(taps, n)):
+            M[j:, j] = s[: n - j]
+        blocks.append(M)
+        rhs.append(dy[:, c])
+    g, *_ = np.linalg.lstsq(np.vstack(blocks), np.concatenate(rhs), rcond=None)
+    return g
+
+
+def deconvolve(e: np.ndarray, g: np.ndarray, lam: float) -> np.ndarray:
+    """The input change ds minimising |e - g * ds|^2 + lam |ds|^2 per column (FFT, zero phase)."""
+    n = len(e)
+    nf = 1 << int(np.ceil(np.log2(n + len(g) + 256)))
+    G = np.fft.rfft(g, nf)
+    out = np.empty_like(e)
+    for c in range(e.shape[1]):
+        padded = np.concatenate([e[:, c], np.full(nf - n, e[-1, c])])
+        out[:, c] = np.fft.irfft(np.conj(G) * np.fft.rfft(padded) / (np.abs(G) ** 2 + lam), nf)[:n]
+    return out
+
+
+def precompensate(
+    traj: Trajectory,
+    cfg: Config,
+    *,
+    controller: str = "pid",
+    iterations: int = 5,
+    gain: float = 0.8,
+    taps: int = 15,
+    fir_taps: int = 120,
+    regularisation: float = 3e-3,
+    weight: np.ndarray | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[Trajectory, CompensationReport]:
+    """Setpoints (a Trajectory whose positions are what to send) for ``traj``; see the module doc.
+
+    Iteration 0 moves each setpoint by the smoothed error a lead (half the measured lag) later;
+    from the change this makes, the closed loop's impulse response is identified (FIR, least
+    squares), and later iterations invert it (regularised, in the frequency domain). The best
+    iteration is kept. ``weight`` (N,) marks the samples whose error counts (e.g. pen down).
+    """
+    setpoints = traj.pos.copy()
+    errors: list[float] = []
+    lead = 0
+    w = np.ones(len(traj), bool) if weight is None else np.asarray(weight, bool)
+    best, best_err = setpoints.copy(), np.inf
+    pairs_s: list[np.ndarray] = []
+    pairs_y: list[np.ndarray] = []
+    prev_s = prev_y = np.zeros((len(traj), 2))
+    with tempfile.TemporaryDirectory(prefix="magnasketch-ilc-") as tmp:
+        for it in range(iterations + 1):
+            try:
+                y = fly_in_sim(with_positions(traj, setpoints), cfg, controller, Path(tmp))
+            except UserError:  # the corrected setpoints left the flight volume: keep the best
+                break
+            e = traj.pos - y
+            err = float(np.linalg.norm(e[w, 0:2], axis=1).mean()) if w.any() else 0.0
+            errors.append(err)
+            if err < best_err:
+                best, best_err = setpoints.copy(), err
+            if progress is not None:
+                progress(it + 1, iterations + 1)
+            if it == iterations or (len(errors) > 2 and err > errors[-2] > errors[-3]):
+                break
+            if it == 0:
+                lead = max(1, lag_steps(traj.pos[:, 0:2], y[:, 0:2]) // 2)
+                ahead = np.vstack([e[lead:], np.repeat(e[-1:], lead, axis=0)])
+                step = gain * smooth(ahead[:, 0:2], taps)
+            else:  # identify the closed loop from every change so far, then invert it
+                pairs_s.append(setpoints[:, 0:2] - prev_s)
+                pairs_y.append(y[:, 0:2] - prev_y)
+                g = fit_fir(np.hstack(pairs_s), np.hstack(pairs_y), fir_taps)
+                step = smooth(deconvolve(e[:, 0:2], g, regularisation), 5)
+            prev_s, prev_y = setpoints[:, 0:2].copy(), y[:, 0:2].copy()
+            setpoints[:, 0:2] += step
+    return with_positions(traj, best), CompensationReport(errors, lead, controller)

@@ -1,0 +1,40 @@
+"""Setpoints learned in the simulator make the stock PID follow the trajectory."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from magnasketch.compensation import deconvolve, fit_fir, lag_steps, precompensate, smooth
+from magnasketch.config import load_config
+from magnasketch.drawing import Drawing
+from magnasketch.mpc.tracker import track
+from magnasketch.planning.planner import plan
+
+
+def test_fir_fit_and_deconvolution_invert_a_known_lag() -> None:
+    rng = np.random.default_rng(0)
+    g = np.exp(-np.arange(60) / 12.0)
+    g /= g.sum()
+    s = smooth(rng.normal(size=(800, 2)), 9)
+    y = np.column_stack([np.convolve(s[:, c], g)[:800] for c in range(2)])
+    assert np.abs(fit_fir(s, y, 60) - g).max() < 1e-8
+    target = smooth(rng.normal(size=(800, 2)), 31)
+    ds = deconvolve(target, g, 1e-6)
+    back = np.column_stack([np.convolve(ds[:, c], g)[:800] for c in range(2)])
+    assert np.abs(back - target)[100:-100].max() < 0.02 * np.abs(target).max()
+    assert lag_steps(target, np.vstack([np.zeros((7, 2)), target[:-7]])) == 7
+
+
+def test_learned_setpoints_cut_the_pid_lag_on_a_short_stroke() -> None:
+    cfg = load_config()
+    t = np.linspace(0, np.pi, 120)
+    d = Drawing(strokes=(np.column_stack([0.05 * np.cos(t), 0.05 * np.sin(t)]),))
+    ref = plan(d, cfg).reference
+    traj, _ = track(ref, cfg)
+    setpoints, report = precompensate(
+        traj, cfg, controller="pid", iterations=4, weight=ref.pen > 0.5
+    )
+    assert report.errors_m[0] > 0.005  # the plain PID path lags by many millimetres
+    assert min(report.errors_m) < 0.2 * report.errors_m[0]
+    assert setpoints.x.shape == traj.x.shape
+    assert np.allclose(setpoints.x[:, 2:], traj.x[:, 2:])  # only x and y setpoints move
