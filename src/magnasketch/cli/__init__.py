@@ -6,21 +6,17 @@ a one-line ``error: ...`` on stderr and exit code 2, without a traceback.
 
 from __future__ import annotations
 
+import importlib
 import sys
 
-from magnasketch.cli import (  # noqa: F401  (imported for their command registrations)
-    core_cmds,
-    draw_cmds,
-    drawing_cmds,
-    flight_cmds,
-    planning_cmds,
-    results_cmds,
-    sim_cmds,
-)
 from magnasketch.cli.app import app
 from magnasketch.errors import UserError
 
 __all__ = ["app", "main"]
+
+# each module registers its commands on ``app``; this order is the order --help lists them
+for _module in ("draw", "drawing", "planning", "core", "sim", "flight", "results"):
+    importlib.import_module(f"magnasketch.cli.{_module}_cmds")
 
 
 def main() -> None:
