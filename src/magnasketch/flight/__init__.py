@@ -1,1 +1,11 @@
-"""One flight sequence, two backends: the simulator and a real Crazyflie through cflib."""
+"""One flight sequence, two backends: the simulator and a real Crazyflie through cflib.
+
+- :mod:`~magnasketch.flight.sequence`: the state machine (``FlightSequence``), used by every backend
+- :mod:`~magnasketch.flight.safety`: pre-flight refusals and in-flight limits
+- :mod:`~magnasketch.flight.board`: the board pose, the one place offsets are applied
+- :mod:`~magnasketch.flight.crazyflie`: the cflib backend (radio://, usb://, udp://)
+- :mod:`~magnasketch.flight.simbackend`: the in-process backend over the VirtualCrazyflie
+- :mod:`~magnasketch.flight.run`: ``fly`` as a library call (backend from a URI, run folder)
+- :mod:`~magnasketch.flight.standin`: a kinematic TEST DOUBLE of the VirtualCrazyflie
+- :mod:`~magnasketch.flight.calibrate`: ``calibrate-board`` (carry the drone to the corners)
+"""
