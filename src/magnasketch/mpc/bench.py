@@ -8,6 +8,7 @@ steps and their whole-trajectory time is extrapolated from the per-solve median 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from dataclasses import dataclass
@@ -49,8 +50,15 @@ def _paper_cvxpy(mpc: CondensedMPC, dx0, r, c, ur, solver: str) -> np.ndarray:  
         W = mpc.Qf if k == N - 1 else mpc.Q
         cost += cp.quad_form(X[:, k + 1] - r[k], W) + cp.quad_form(U[:, k] - ur[k], mpc.R)
     prob = cp.Problem(cp.Minimize(cost), cons)
-    prob.solve(solver=solver)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # ECOS: "solution may be inaccurate"; counted instead
+        prob.solve(solver=solver)
+    if prob.status != "optimal":
+        INACCURATE[0] += 1
     return np.asarray(U.value).T
+
+
+INACCURATE = [0]
 
 
 class _CvxpyParam:
@@ -154,11 +162,18 @@ def run_benchmark(
     """Run all methods on ``ref`` with horizon ``horizon``; see the module docstring."""
     import cvxpy as cp
 
+    INACCURATE[0] = 0
     ref, _ = consistent(ref)
+    ltv_cfg = cfg
+    cfg = dataclasses.replace(cfg, mpc=dataclasses.replace(cfg.mpc, linearization="hover"))
     track(ref, cfg, horizon=horizon)  # warm-up: numba loads its compiled code once per process
     t0 = time.perf_counter()
     traj, summary = track(ref, cfg, horizon=horizon)
     ours_total = time.perf_counter() - t0
+    track(ref, ltv_cfg, horizon=horizon)
+    t0 = time.perf_counter()
+    _, ltv_summary = track(ref, ltv_cfg, horizon=horizon)
+    ltv_total = time.perf_counter() - t0
     mpc, lin, _ = build_mpc(cfg, horizon)
     base, r, c, ur = prepare_windows(ref, cfg, mpc, lin)
     T = len(ref)
@@ -220,6 +235,11 @@ def run_benchmark(
             results[-1].max_du_error,
         )
     )
+    results.append(
+        MethodResult("ours, linearised along the reference (default)", T,
+                     ltv_summary.solve_median_s, ltv_summary.solve_p99_s, ltv_total, False,
+                     float("nan"))
+    )  # fmt: skip
     return results
 
 
@@ -234,5 +254,9 @@ def format_results(results: list[MethodResult], horizon: int, steps: int) -> str
         est = " est" if r.estimated else "    "
         lines.append(
             f"{r.name:54s} {r.median_s * 1e3:10.3f} {r.p99_s * 1e3:9.3f} {r.trajectory_s:9.3f}{est} {paper / r.trajectory_s:8.0f}x {r.max_du_error:17.2e}"
+        )
+    if INACCURATE[0]:
+        lines.append(
+            f"(the paper's approach: {INACCURATE[0]} of {results[0].solves} solves not 'optimal', e.g. ECOS 'optimal_inaccurate')"
         )
     return "\n".join(lines)
