@@ -99,6 +99,17 @@ def test_watchdog_levels_then_cuts():
     sp = cmd.step(1.6)
     assert sp.kind == LEVEL and sp.pos[2] == 0.3 and sp.mode[0] == "off"
     assert cmd.step(3.1).kind == NULL
+    assert cmd.locked  # shut down while commanded to fly: locked until reboot
+    assert not cmd.set_lowlevel(ll, 3.2)
+    assert cmd.step(3.21).kind == NULL
+
+
+def test_idle_drone_is_not_locked_by_the_watchdog():
+    cmd = Commander()
+    assert cmd.step(10.0).is_null and not cmd.locked
+    cmd.tell_state(np.zeros(3), np.zeros(3), 0.0)
+    cmd.planner.takeoff(0.3, 1.0, 10.0)
+    assert cmd.step(10.5).kind == HIGHLEVEL
 
 
 def test_stop_setpoint_is_null_and_modes_differ():

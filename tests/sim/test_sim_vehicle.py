@@ -111,6 +111,11 @@ def test_watchdog_cuts_motors_two_seconds_after_streaming_stops(cfg):
     assert 0.15 < cf.true_state()[2] < 0.31
     cf.advance(1.1)
     assert cf.motors().max() == 0.0
+    assert cf.status.startswith("locked")
+    for _ in range(50):  # locked: later setpoints are ignored
+        cf.setpoint_position(0.0, 0.0, 0.3, 0.0)
+        cf.advance(0.01)
+    assert cf.motors().max() == 0.0
 
 
 def _drag(cfg, z: float) -> VirtualCrazyflie:

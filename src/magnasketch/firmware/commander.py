@@ -10,6 +10,8 @@
   rate 0, z kept) and the priority drops to disabled; over 2 s -> the null setpoint (motors off).
 - The high-level commander writes its planner's setpoint every 10 ms while it has a plan; a
   stopped planner writes the null setpoint.
+- A watchdog shut-down of a drone that was being commanded to fly locks the commander (the
+  firmware's supervisor): motors stay off and every later command is ignored until a reboot.
 """
 
 from __future__ import annotations
@@ -76,10 +78,11 @@ class Commander:
         self.stamp = 0.0
         self.priority = PRIO_DISABLE
         self.last_state = (np.zeros(3), np.zeros(3), 0.0)
+        self.locked = False
 
     def set_lowlevel(self, sp: Setpoint, t: float) -> bool:
         """A streamed setpoint arrives; it preempts (stops) the high-level commander."""
-        if PRIO_CRTP < self.priority:
+        if PRIO_CRTP < self.priority or self.locked:
             return False
         self.slot, self.stamp, self.priority = sp, t, PRIO_CRTP
         self.planner.stop()
@@ -101,6 +104,8 @@ class Commander:
 
     def step(self, t: float) -> Setpoint:
         """The high-level commander's write, then the watchdog; returns the effective setpoint."""
+        if self.locked:
+            return Setpoint(NULL)
         if self.priority <= PRIO_HIGHLEVEL:
             ev = self.planner.evaluate(t)
             active = ev is not None
@@ -112,6 +117,9 @@ class Commander:
                 self.slot, self.stamp, self.priority = sp, t, PRIO_HIGHLEVEL
         age = t - self.stamp
         if age > WDT_SHUTDOWN_S:
+            if not self.slot.is_null:
+                self.locked = True
+                self.planner.stop()
             return Setpoint(NULL)
         if age > WDT_STABILIZE_S:
             self.priority = PRIO_DISABLE

@@ -224,6 +224,9 @@ class VirtualCrazyflie(Telemetry):
         self.commander.tell_state(pos, vel, yaw)
         sp = self.commander.step(t)
         self.sp = sp
+        if self.commander.locked and self.status == "ok":
+            self.status = f"locked: no setpoint for 2 s while flying (watchdog) at t = {t:.2f} s"
+
         changed = sp.mode != self._prev_mode
         self._prev_mode = sp.mode
         if sp.is_null or self.crashed:
