@@ -43,21 +43,27 @@ class LighthouseEstimator:
         self._hist: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=nd + 1)
         self.pos = np.zeros(3)
         self.vel = np.zeros(3)
+        self._reset_var = 0.0
+        self._var_decay = math.exp(-dt / 0.3)
 
     @property
     def variance(self) -> np.ndarray:
-        """Reported position variance per axis (m^2), like ``kalman.varPX/PY/PZ``."""
+        """Reported position variance per axis (m^2), like ``kalman.varPX/PY/PZ``: large right
+        after a reset (0.01 m^2), converging with a 0.3 s time constant."""
         s = self.cfg.lighthouse_jitter_m if self.on else 1e-4
-        return np.full(3, s * s)
+        return np.full(3, s * s + self._reset_var)
 
     def reset(self) -> None:
-        """``kalman.resetEstimation``: forget history; the bias is a property of the system."""
+        """``kalman.resetEstimation``: forget history, variance jumps up and re-converges; the
+        bias is a property of the positioning system and stays."""
         self._hist.clear()
+        self._reset_var = 0.01
 
     def update(self, true_pos: np.ndarray, true_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """New estimate from the true position and velocity."""
         pos = np.array(true_pos, float)
         vel = np.array(true_vel, float)
+        self._reset_var *= self._var_decay
         if self.on:
             c = self.cfg
             self.bias = self._phi * self.bias + math.sqrt(1 - self._phi**2) * self.rng.normal(
