@@ -80,10 +80,8 @@ def fly_in_sim(traj: Trajectory, cfg: Config, controller: str, folder: Path) -> 
 
 
 def with_positions(traj: Trajectory, pos: np.ndarray) -> Trajectory:
-    """``traj`` with its position column replaced (the setpoints to send)."""
-    x = traj.x.copy()
-    x[:, 0:3] = pos
-    return dataclasses.replace(traj, x=x)
+    """``traj`` sending the position setpoints ``pos`` (N, 3) instead of its own positions."""
+    return dataclasses.replace(traj, command=np.array(pos, float))
 
 
 def fit_fir(ds: np.ndarray, dy: np.ndarray, taps: int) -> np.ndarray:
@@ -125,7 +123,7 @@ def precompensate(
     weight: np.ndarray | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[Trajectory, CompensationReport]:
-    """Setpoints (a Trajectory whose positions are what to send) for ``traj``; see the module doc.
+    """``traj`` with compensated position setpoints (``Trajectory.command``); see the module doc.
 
     Iteration 0 moves each setpoint by the smoothed error a lead (half the measured lag) later;
     from the change this makes, the closed loop's impulse response is identified (FIR, least

@@ -9,6 +9,9 @@ empty (read back as NaN).
 - ``true_*``: simulator ground truth (position, quaternion scalar first); ``roll/pitch/yaw_deg``
 - ``m1..m4``: motor commands in [0, 1]; ``vbat``: battery voltage (V)
 - ``normal_force_N``: board normal force on the stylus; ``tip_*``: stylus tip; ``ink``: 1 if inking
+- ``ref_*``: the trajectory's intended position when the setpoint sent (``sp_*``) was compensated;
+  empty otherwise, and then ``sp_*`` is the reference. Metrics compare the estimate with ``ref_*``
+  where given, else with ``sp_*``.
 """
 
 from __future__ import annotations
@@ -32,7 +35,11 @@ FLIGHTLOG_HEADER = [
     "roll_deg", "pitch_deg", "yaw_deg",
     "m1", "m2", "m3", "m4", "vbat",
     "normal_force_N", "tip_x", "tip_y", "tip_z", "ink",
+    "ref_x", "ref_y", "ref_z",
 ]  # fmt: skip
+REF_COLUMNS = 3
+"""The last columns: the intended position at that instant when the setpoint sent differs from it
+(setpoints compensated for the onboard controller's lag); empty when they are the same."""
 
 MODES = ["idle", "takeoff", "goto", "descend", "hold", "draw", "lift", "land", "landed", "abort"]
 """Flight phases; the log stores the index into this list in the ``mode`` column."""
@@ -50,7 +57,10 @@ class FlightLogWriter:
         self._sync_every = sync_every
 
     def write(self, row: Sequence[float]) -> None:
-        """Write one row of ``len(FLIGHTLOG_HEADER)`` values; NaN is written as an empty field."""
+        """Write one row of ``len(FLIGHTLOG_HEADER)`` values (or without the trailing ``ref_*``);
+        NaN is written as an empty field."""
+        if len(row) == len(FLIGHTLOG_HEADER) - REF_COLUMNS:
+            row = [*row, math.nan, math.nan, math.nan]
         if len(row) != len(FLIGHTLOG_HEADER):
             raise ValueError(f"log row has {len(row)} values, expected {len(FLIGHTLOG_HEADER)}")
         self._f.write(
@@ -98,6 +108,12 @@ class FlightLog:
         """Several columns stacked as (N, len(names))."""
         return np.column_stack([self.col(n) for n in names])
 
+    def reference(self) -> np.ndarray:
+        """(N, 3) intended position per row: ``ref_*`` where logged, else the setpoint ``sp_*``."""
+        ref = self.cols("ref_x", "ref_y", "ref_z")
+        sp = self.cols("sp_x", "sp_y", "sp_z")
+        return np.where(np.isfinite(ref), ref, sp)
+
 
 def read_flight_log(path: str | Path) -> FlightLog:
     """Read a log CSV written by :class:`FlightLogWriter` (empty fields become NaN)."""
@@ -108,15 +124,15 @@ def read_flight_log(path: str | Path) -> FlightLog:
     if not lines:
         raise UserError(f"flight log {p} is empty")
     names = lines[0].split(",")
-    require_columns(names, FLIGHTLOG_HEADER, f"flight log {p}")
-    idx = [names.index(c) for c in FLIGHTLOG_HEADER]
+    require_columns(names, FLIGHTLOG_HEADER[:-REF_COLUMNS], f"flight log {p}")
+    idx = [names.index(c) if c in names else -1 for c in FLIGHTLOG_HEADER]
     rows = []
     for ln in lines[1:]:
         parts = ln.split(",")
         if len(parts) != len(names):
             break  # a row cut short by an abort: keep everything before it
         try:
-            rows.append([float(parts[i]) if parts[i] != "" else math.nan for i in idx])
+            rows.append([float(parts[i]) if i >= 0 and parts[i] != "" else math.nan for i in idx])
         except ValueError:
             break
     if not rows:

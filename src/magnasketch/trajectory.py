@@ -3,7 +3,9 @@
 CSV header ``t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,u1,u2,u3,u4``: SI units, board frame,
 quaternion scalar first (body to world), velocity in the world frame, body rates in the body frame,
 acceleration from the model (world frame, gravity included, i.e. d v / dt), motor commands u in the
-model's normalised units (thrust = kt * u).
+model's normalised units (thrust = kt * u). A setpoints file adds ``cmd_x,cmd_y,cmd_z``: the position
+setpoints to send, compensated for the onboard controller (see :mod:`magnasketch.compensation`),
+while ``x,y,z`` stay the intended positions.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ TRAJECTORY_HEADER = [
     "t", "x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz",
     "ax", "ay", "az", "u1", "u2", "u3", "u4",
 ]  # fmt: skip
+COMMAND_COLUMNS = ["cmd_x", "cmd_y", "cmd_z"]
 
 
 @dataclass(frozen=True)
@@ -31,6 +34,12 @@ class Trajectory:
     x: np.ndarray
     acc: np.ndarray
     u: np.ndarray
+    command: np.ndarray | None = None
+
+    @property
+    def command_pos(self) -> np.ndarray:
+        """(N, 3) position setpoints to send: the compensated ``command`` if any, else ``pos``."""
+        return self.x[:, 0:3] if self.command is None else self.command
 
     @property
     def pos(self) -> np.ndarray:
@@ -63,8 +72,12 @@ class Trajectory:
 
 def write_trajectory(traj: Trajectory, path: str | Path) -> None:
     """Write ``traj`` as CSV, atomically."""
-    data = np.column_stack([traj.t, traj.x, traj.acc, traj.u])
-    atomic_write_text(path, format_csv(TRAJECTORY_HEADER, data))
+    cols = [traj.t, traj.x, traj.acc, traj.u]
+    header = list(TRAJECTORY_HEADER)
+    if traj.command is not None:
+        cols.append(traj.command)
+        header += COMMAND_COLUMNS
+    atomic_write_text(path, format_csv(header, np.column_stack(cols)))
 
 
 def read_trajectory(path: str | Path) -> Trajectory:
@@ -79,7 +92,10 @@ def read_trajectory(path: str | Path) -> Trajectory:
     idx = require_columns(names, TRAJECTORY_HEADER, f"trajectory {path}")
     d = data[:, idx]
     check_uniform_time(d[:, 0], f"trajectory {path}")
-    return Trajectory(t=d[:, 0], x=d[:, 1:14], acc=d[:, 14:17], u=d[:, 17:21])
+    cmd = None
+    if all(c in names for c in COMMAND_COLUMNS):
+        cmd = data[:, [names.index(c) for c in COMMAND_COLUMNS]]
+    return Trajectory(t=d[:, 0], x=d[:, 1:14], acc=d[:, 14:17], u=d[:, 17:21], command=cmd)
 
 
 def _looks_numeric(line: str) -> bool:

@@ -36,5 +36,6 @@ def test_learned_setpoints_cut_the_pid_lag_on_a_short_stroke() -> None:
     )
     assert report.errors_m[0] > 0.005  # the plain PID path lags by many millimetres
     assert min(report.errors_m) < 0.2 * report.errors_m[0]
-    assert setpoints.x.shape == traj.x.shape
-    assert np.allclose(setpoints.x[:, 2:], traj.x[:, 2:])  # only x and y setpoints move
+    assert np.array_equal(setpoints.x, traj.x)  # the intended trajectory is kept
+    assert np.allclose(setpoints.command[:, 2], traj.pos[:, 2])  # only x and y setpoints move
+    assert np.abs(setpoints.command[:, :2] - traj.pos[:, :2]).max() > 0.005

@@ -25,6 +25,9 @@ class FlightConfig:
     volume_min_m: tuple[float, float, float] = fld((-1.0, -1.0, -0.05), "m", "flight volume min")
     volume_max_m: tuple[float, float, float] = fld((1.0, 1.0, 1.0), "m", "flight volume max")
     max_speed_mps: float = fld(1.0, "m/s", "refuse trajectories faster than this")
+    max_command_offset_m: float = fld(
+        0.08, "m", "refuse compensated setpoints further than this from the trajectory"
+    )
     max_tilt_deg: float = fld(20.0, "deg", "refuse trajectories tilting more than this")
     min_battery_V: float = fld(3.4, "V", "refuse to fly / land below this battery voltage")
     link_timeout_s: float = fld(1.0, "s", "no telemetry for this long counts as a lost link")

@@ -73,7 +73,7 @@ def check_trajectory(
     n = len(traj)
     if n < 2:
         raise UserError("the trajectory needs at least two rows")
-    arrays = [traj.t, traj.x, traj.acc]
+    arrays = [traj.t, traj.x, traj.acc, traj.command_pos]
     if not all(np.all(np.isfinite(a)) for a in arrays):
         raise UserError("the trajectory holds NaN or infinite values: regenerate it")
     dt = traj.dt
@@ -135,9 +135,17 @@ def check_trajectory(
             "z = 0 is the stylus touching the board"
         )
 
+    if traj.command is not None:
+        lead = float(np.max(np.linalg.norm(traj.command - traj.pos, axis=1)))
+        if lead > fc.max_command_offset_m:
+            raise UserError(
+                f"the compensated setpoints run up to {lead * 100:.1f} cm from the trajectory, more "
+                f"than flight.max_command_offset_m = {fc.max_command_offset_m:g}: draw slower"
+            )
     first, last = traj.pos[0], traj.pos[-1]
     hover_z = float(max(first[2] + fc.approach_height_m, last[2] + fc.lift_height_m))
-    pts = [pos_w, board.pos_to_world(np.array([[*first[:2], hover_z], [*last[:2], hover_z]]))]
+    pts = [pos_w, board.pos_to_world(traj.command_pos),
+           board.pos_to_world(np.array([[*first[:2], hover_z], [*last[:2], hover_z]]))]  # fmt: skip
     if not fc.land_at_takeoff:
         pts.append(
             board.pos_to_world(np.array([[*fc.landing_xy_m, 0.0], [*fc.landing_xy_m, hover_z]]))

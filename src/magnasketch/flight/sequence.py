@@ -33,10 +33,11 @@ from magnasketch.flight.safety import (
     check_trajectory,
     estimator_settled,
 )
-from magnasketch.flightlog import MODES
+from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES, REF_COLUMNS
 from magnasketch.trajectory import Trajectory
 
 CONTROLLERS = {"pid": 1, "mellinger": 2}
+_NO_REF = np.full(3, math.nan)
 
 
 class _Abort(Exception):
@@ -89,6 +90,7 @@ class FlightSequence:
         self._on_event = on_event
         self._mode = "idle"
         self._sp_pos = np.full(3, math.nan)
+        self._ref_pos = _NO_REF
         self._sp_vel = np.full(3, math.nan)
         self._monitor = FlightMonitor(cfg)
         self._airborne = False
@@ -234,10 +236,14 @@ class FlightSequence:
         vel[:n_hold] = acc[:n_hold] = 0.0
         q_xyzw = np.column_stack([traj.quat[idx, 1:4], traj.quat[idx, 0]])
         modes = ["hold"] * n_hold + ["draw"] * len(traj)
-        self._stream_setpoints(modes, traj.pos[idx], vel, acc, q_xyzw, traj.rates[idx], True)
+        refs = traj.pos[idx] if traj.command is not None else None
+        self._stream_setpoints(
+            modes, traj.command_pos[idx], vel, acc, q_xyzw, traj.rates[idx], True, refs
+        )
 
-    def _stream_setpoints(self, modes, pos, vel, acc, q_xyzw, rates, abortable) -> None:  # noqa: ANN001
-        """Send row k of the arrays at ``start + k dt`` (deadline-paced; late rows are skipped)."""
+    def _stream_setpoints(self, modes, pos, vel, acc, q_xyzw, rates, abortable, refs=None) -> None:  # noqa: ANN001
+        """Send row k of the arrays at ``start + k dt`` (deadline-paced; late rows are skipped).
+        ``refs``: the intended positions, logged beside compensated setpoints."""
         b, dt = self.b, self.dt
         t_start = self._next
         k, n = 0, len(pos)
@@ -256,6 +262,7 @@ class FlightSequence:
             self._streaming = True
             self._send_times.append(b.clock())
             self._sp_pos, self._sp_vel = pos[k], vel[k]
+            self._ref_pos = refs[k] if refs is not None else _NO_REF
             self._next = deadline + dt
             self._tick(wait=False)
             if abortable and self._abort_reason is not None:
@@ -399,9 +406,10 @@ class FlightSequence:
             if fault:
                 self.request_abort(fault)
         assert self._log is not None
-        self._log.write(
-            self.b.log_row(MODES.index(self._mode), now - self._t0, self._sp_pos, self._sp_vel, tel)
+        row = self.b.log_row(
+            MODES.index(self._mode), now - self._t0, self._sp_pos, self._sp_vel, tel
         )
+        self._log.write([*row[: len(FLIGHTLOG_HEADER) - REF_COLUMNS], *self._ref_pos])
         self.result.rows += 1
         if tel is None:
             return Telemetry(t_s=now, pos=np.full(3, math.nan))

@@ -282,7 +282,7 @@ class KinematicStandIn:
                e["stateEstimate.x"], e["stateEstimate.y"], e["stateEstimate.z"],
                e["stateEstimate.vx"], e["stateEstimate.vy"], e["stateEstimate.vz"],
                *x[0:7], 0.0, 0.0, math.degrees(self.yaw), *m, e["pm.vbat"],
-               fn, *tip, float(ink)]  # fmt: skip
+               fn, *tip, float(ink), math.nan, math.nan, math.nan]  # fmt: skip
         assert len(row) == len(FLIGHTLOG_HEADER)
         return row
 

@@ -81,7 +81,7 @@ def compute_metrics(
     """The metrics dict (see the module doc). ``strokes``: intended (N, 2) polylines, or None."""
     mode = log.col("mode")
     draw = mode == MODES.index("draw")
-    err = log.cols("est_x", "est_y", "est_z") - log.cols("sp_x", "sp_y", "sp_z")
+    err = log.cols("est_x", "est_y", "est_z") - log.reference()  # intended, not compensated
     ok = draw & np.all(np.isfinite(err), axis=1)
     te = np.abs(err[ok]).mean(axis=0) if ok.any() else np.full(3, math.nan)
     motors = log.cols("m1", "m2", "m3", "m4")

@@ -71,7 +71,7 @@ def tracked_from_log(log: FlightLog, name: str = "log") -> TrackedPath:
         rows = mode == DRAW_MODE
         selection = "draw rows"
     est_all = log.cols("est_x", "est_y", "est_z")
-    ref_all = log.cols("sp_x", "sp_y", "sp_z")
+    ref_all = log.reference()  # the intended position (ref_*), else the setpoint sent
     keep = rows & np.isfinite(est_all).all(1) & np.isfinite(ref_all).all(1)
     if not keep.any():
         raise UserError(

@@ -22,7 +22,7 @@ import numpy as np
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.fileio import atomic_write_text
-from magnasketch.flightlog import FLIGHTLOG_HEADER, FlightLogWriter, read_flight_log
+from magnasketch.flightlog import FLIGHTLOG_HEADER, REF_COLUMNS, FlightLogWriter, read_flight_log
 from magnasketch.reference import Reference
 from magnasketch.results.metrics import compute_metrics, strokes_from_trajectory
 from magnasketch.sim.vehicle import VirtualCrazyflie, quantize_full_state
@@ -55,12 +55,12 @@ class _Runner:
     ) -> None:
         self.cf, self.w, self.total, self.progress = cf, writer, total_s, progress
 
-    def row(self, mode: str, sent: np.ndarray | None = None) -> None:
-        r = self.cf.log_row(mode)
+    def row(self, mode: str, sent: np.ndarray | None = None, ref: np.ndarray | None = None) -> None:
+        r = list(self.cf.log_row(mode))[: len(FLIGHTLOG_HEADER) - REF_COLUMNS]
         if sent is not None:
             r[_SP : _SP + 3] = [float(v) for v in sent[:3]]
             r[_SP + 3 : _SP + 6] = [float(v) for v in sent[3:6]]
-        self.w.write(r)
+        self.w.write([*r, *(ref if ref is not None else (np.nan, np.nan, np.nan))])
 
     def wait(self, seconds: float, mode: str) -> bool:
         """Advance ``seconds`` logging every 10 ms; False once crashed."""
@@ -178,7 +178,7 @@ def _stream(run: _Runner, traj: Trajectory) -> bool:
         i = max(k, 0)
         q = traj.quat[i]
         sp = quantize_full_state(
-            traj.pos[i], traj.vel[i], traj.acc[i], np.array([q[1], q[2], q[3], q[0]]),
+            traj.command_pos[i], traj.vel[i], traj.acc[i], np.array([q[1], q[2], q[3], q[0]]),
             traj.rates[i],
         )  # fmt: skip
         cf.setpoint_full_state(*sp)
@@ -186,7 +186,8 @@ def _stream(run: _Runner, traj: Trajectory) -> bool:
         n = int(round(debt / cf.h))
         debt -= n * cf.h
         cf.advance(n * cf.h)
-        run.row("hold" if k < 0 else "draw", np.concatenate([sp[0], sp[1]]))
+        ref = traj.pos[i] if traj.command is not None else None
+        run.row("hold" if k < 0 else "draw", np.concatenate([sp[0], sp[1]]), ref)
         if cf.crashed:
             return False
         if run.progress is not None:

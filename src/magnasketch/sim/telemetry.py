@@ -117,6 +117,7 @@ class Telemetry:
             self.t, float(mi), *spv, *e.pos, *e.vel, *self.x[0:3], *self.x[3:7], r, pch, yw,
             *self.motors(), self.vbat, c["normal_force_N"], tip[0], tip[1], tip[2],  # type: ignore[index]
             1.0 if c["inking"] else 0.0,
+            nan, nan, nan,  # ref_*: the vehicle does not know the intended position
         ]  # fmt: skip
         assert len(row) == len(FLIGHTLOG_HEADER)
         return [float(v) for v in row]
