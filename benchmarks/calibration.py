@@ -12,7 +12,8 @@ Findings (defaults of ``[sim]``; stock CF2 gains, nothing fitted to the error si
   logs (best-fit lag 0.5-0.7 s).
 - The real low-level streaming loop ran slower than 100 Hz: the real lag measured in *rows* is
   ~0.73x the simulated one at 100 Hz for figure-8 x and both circle axes (~13.3 ms per row);
-  ``sim.ll_loop_overhead_s = 0.0033`` models that host overhead (the HL rows match with 0).
+  this script sets ``sim.ll_loop_overhead_s = 0.0033`` for that host (the HL rows match with 0;
+  the default 0 is a host that streams at a true 100 Hz).
 - Stylus friction (mu 0.08 on ~0.03-0.09 N) adds ~30% to the xy error; a stronger magnet or more
   friction raises x and y together.
 - z: every setpoint-mode change resets the PIDs and thrustBase (36000) is below this heavier
@@ -34,13 +35,14 @@ from pathlib import Path
 
 import numpy as np
 
-from magnasketch.config import iter_fields, load_config
+from magnasketch.config import iter_fields, load_config, override
 from magnasketch.flightlog import MODES, read_flight_log
 from magnasketch.reference import Reference, read_reference
 from magnasketch.sim.sequence import fly_hl_baseline, fly_lowlevel
 from magnasketch.trajectory import read_trajectory
 
 PAPER = Path(__file__).resolve().parents[2] / "shared" / "data" / "paper"
+PAPER_HOST_OVERHEAD_S = 0.0033  # the paper's streaming loop: ~13.3 ms per row (see Findings)
 
 # (name, kind, input file, real log, offset of the log frame from the board frame)
 CASES = [
@@ -88,6 +90,8 @@ def main() -> None:
     ap.add_argument("--config", default=None)
     args = ap.parse_args()
     cfg = load_config(args.preset, args.config)
+    if cfg.sim.ll_loop_overhead_s == 0.0:  # the paper's host loop, unless the config sets one
+        cfg = override(cfg, {"sim": {"ll_loop_overhead_s": PAPER_HOST_OVERHEAD_S}})
     print("parameters (sim section):")
     for sec, name, value, unit, _ in iter_fields(cfg):
         if sec == "sim" and (

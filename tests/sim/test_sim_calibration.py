@@ -20,9 +20,12 @@ def real_mean_abs(path) -> np.ndarray:
     return np.abs(d[:, 3:6]).mean(axis=0)
 
 
+PAPER_HOST = {"sim": {"ll_loop_overhead_s": 0.0033}}  # the paper's ~75 Hz streaming loop
+
+
 def test_circle_lowlevel_matches_real_flight(paper_dir, tmp_path):
     traj = read_trajectory(paper_dir / "mpc_outputs/output_circleFD_4board_MAGNET.csv")
-    res = fly_lowlevel(load_config(), traj, tmp_path, seed=0)
+    res = fly_lowlevel(load_config(overrides=PAPER_HOST), traj, tmp_path, seed=0)
     te = res.metrics["temporal_error_mean_m"]
     real = real_mean_abs(paper_dir / "flight_logs/ll_commander/circle_magnet.csv")
     assert te["x"] == pytest.approx(real[0], rel=0.35)
@@ -39,7 +42,7 @@ def test_figure8_hl_baseline_matches_real_flight(paper_dir, tmp_path):
     assert te["y"] == pytest.approx(real[1], rel=0.35)
     # and the HL baseline beats the low-level PID on the same figure, as on the real drone
     ll = fly_lowlevel(
-        load_config(),
+        load_config(overrides=PAPER_HOST),
         read_trajectory(paper_dir / "mpc_outputs/output_fig8FD_4board_MAGNET.csv"),
         tmp_path / "ll",
         seed=0,

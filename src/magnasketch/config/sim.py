@@ -120,5 +120,5 @@ class SimConfig:
     hl_speed_mps: float = fld(0.075, "m/s", "HL baseline: go_to speed per waypoint")
     hl_loop_overhead_s: float = fld(0.0, "s", "HL baseline: extra host time per waypoint")
     ll_loop_overhead_s: float = fld(
-        0.0033, "s", "low-level sequence: host time per setpoint beyond the 10 ms sleep"
+        0.0, "s", "low-level sequence: host time per setpoint beyond 10 ms (paper's host: 0.0033)"
     )
