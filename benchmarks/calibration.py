@@ -95,7 +95,7 @@ def main() -> None:
     print("parameters (sim section):")
     for sec, name, value, unit, _ in iter_fields(cfg):
         if sec == "sim" and (
-            name.startswith(("pid_", "thrust", "motor", "lighthouse", "seq", "hl"))
+            name.startswith(("pid_", "thrust", "motor", "lighthouse", "seq", "hl", "ll", "mel"))
         ):
             print(f"  {sec}.{name} = {value} {unit}")
     print(f"  model: mass {cfg.model.mass_kg:.5f} kg, contact {cfg.model.contact}, "
