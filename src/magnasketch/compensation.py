@@ -44,6 +44,10 @@ class CompensationReport:
         ]
 
 
+CONTACT_Z_M = 0.0005
+"""A drone within this of the board surface (z) counts as touching it."""
+
+
 def smooth(a: np.ndarray, taps: int) -> np.ndarray:
     """Centred moving average along axis 0, edges repeated (zero phase)."""
     pad = taps // 2
@@ -64,15 +68,25 @@ def lag_steps(target: np.ndarray, actual: np.ndarray, max_lag: int = 150) -> int
 
 
 def fly_in_sim(traj: Trajectory, cfg: Config, controller: str, folder: Path) -> np.ndarray:
-    """True positions (N, 3) of the simulated drone at each streamed setpoint (no sensor noise)."""
+    """True positions (N, 3) of the simulated drone at each streamed setpoint: the same flight
+    sequence a real flight uses, on the built-in simulator without sensor noise."""
+    from magnasketch.flight.board import BoardPose
+    from magnasketch.flight.run import make_backend
+    from magnasketch.flight.sequence import FlightSequence
     from magnasketch.flightlog import MODES, read_flight_log
-    from magnasketch.sim.sequence import fly_lowlevel
 
-    fly_lowlevel(cfg, traj, folder, controller=controller, noise="none", seed=0)
+    quiet = dataclasses.replace(
+        cfg,
+        sim=dataclasses.replace(cfg.sim, noise="none"),
+        flight=dataclasses.replace(cfg.flight, controller=controller),
+    )
+    start = (float(traj.pos[0, 0]), float(traj.pos[0, 1]))
+    backend = make_backend("sim://", quiet, BoardPose(), seed=0, start_xy=start)
+    FlightSequence(backend, traj, quiet, folder / "log.csv", controller=controller).run()
     log = read_flight_log(folder / "log.csv")
     draw = log.col("mode") == MODES.index("draw")
     y = log.cols("true_x", "true_y", "true_z")[draw]
-    if len(y) < len(traj):  # the run ended early (crash): pad with the last position
+    if len(y) < len(traj):  # the run ended early: pad with the last position
         y = np.vstack(
             [y, np.repeat(y[-1:] if len(y) else traj.pos[:1], len(traj) - len(y), axis=0)]
         )
@@ -121,6 +135,7 @@ def precompensate(
     fir_taps: int = 120,
     regularisation: float = 3e-3,
     weight: np.ndarray | None = None,
+    max_z_offset_m: float = 0.02,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[Trajectory, CompensationReport]:
     """``traj`` with compensated position setpoints (``Trajectory.command``); see the module doc.
@@ -137,7 +152,8 @@ def precompensate(
     best, best_err = setpoints.copy(), np.inf
     pairs_s: list[np.ndarray] = []
     pairs_y: list[np.ndarray] = []
-    prev_s = prev_y = np.zeros((len(traj), 2))
+    prev_s = prev_y = np.zeros((len(traj), 3))
+    z_floor = traj.pos[:, 2] - max_z_offset_m
     with tempfile.TemporaryDirectory(prefix="magnasketch-ilc-") as tmp:
         for it in range(iterations + 1):
             try:
@@ -145,10 +161,14 @@ def precompensate(
             except UserError:  # the corrected setpoints left the flight volume: keep the best
                 break
             e = traj.pos - y
+            # in z only what differs from the plan counts: pressed onto the board as planned is fine
+            both_down = (traj.pos[:, 2] <= 0.0) & (y[:, 2] <= CONTACT_Z_M)
+            e[both_down, 2] = 0.0
             err = float(np.linalg.norm(e[w, 0:2], axis=1).mean()) if w.any() else 0.0
+            score = err + float(np.abs(e[:, 2]).mean())
             errors.append(err)
-            if err < best_err:
-                best, best_err = setpoints.copy(), err
+            if score < best_err:
+                best, best_err = setpoints.copy(), score
             if progress is not None:
                 progress(it + 1, iterations + 1)
             if it == iterations or (len(errors) > 2 and err > errors[-2] > errors[-3]):
@@ -156,12 +176,22 @@ def precompensate(
             if it == 0:
                 lead = max(1, lag_steps(traj.pos[:, 0:2], y[:, 0:2]) // 2)
                 ahead = np.vstack([e[lead:], np.repeat(e[-1:], lead, axis=0)])
-                step = gain * smooth(ahead[:, 0:2], taps)
+                step = gain * smooth(ahead, taps)
             else:  # identify the closed loop from every change so far, then invert it
-                pairs_s.append(setpoints[:, 0:2] - prev_s)
-                pairs_y.append(y[:, 0:2] - prev_y)
-                g = fit_fir(np.hstack(pairs_s), np.hstack(pairs_y), fir_taps)
-                step = smooth(deconvolve(e[:, 0:2], g, regularisation), 5)
-            prev_s, prev_y = setpoints[:, 0:2].copy(), y[:, 0:2].copy()
-            setpoints[:, 0:2] += step
+                pairs_s.append(setpoints - prev_s)
+                pairs_y.append(y - prev_y)
+                ds, dy = np.hstack(pairs_s), np.hstack(pairs_y)  # each column one signal
+                xy = np.r_[[c for c in range(ds.shape[1]) if c % 3 != 2]]
+                g_xy = fit_fir(ds[:, xy], dy[:, xy], fir_taps)
+                g_z = fit_fir(ds[:, 2::3], dy[:, 2::3], fir_taps)
+                step = np.column_stack(
+                    [
+                        deconvolve(e[:, 0:2], g_xy, regularisation),
+                        deconvolve(e[:, 2:3], g_z, regularisation),
+                    ]
+                )
+                step = smooth(step, 5)
+            prev_s, prev_y = setpoints.copy(), y.copy()
+            setpoints += step
+            setpoints[:, 2] = np.clip(setpoints[:, 2], z_floor, traj.pos[:, 2] + max_z_offset_m)
     return with_positions(traj, best), CompensationReport(errors, lead, controller)

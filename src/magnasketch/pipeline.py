@@ -118,8 +118,8 @@ def run_draw(
     asd = dataclasses.asdict
     files = {
         name: out / name
-        for name in ("strokes.svg", "preview.png", "reference.csv", "trajectory.csv", "log.csv",
-                     "ink.png", "metrics.json", "report.html")
+        for name in ("strokes.svg", "preview.png", "reference.csv", "trajectory.csv",
+                     "setpoints.csv", "log.csv", "ink.png", "metrics.json", "report.html")
     }  # fmt: skip
     reused: list[str] = []
     notes: list[str] = []
@@ -167,8 +167,30 @@ def run_draw(
             f"(mean), QP per step {summary.solve_median_s * 1e3:.3f} ms, {summary.total_s:.2f} s"
         )
 
-    # 4. fly
-    k4 = _hash("fly", k3, uri, seed, asd(cfg.sim), asd(cfg.flight), asd(cfg.model))
+    # 4. setpoints the onboard controller will follow (learned in the simulator)
+    fc = cfg.flight
+    k_sp = _hash("setpoints", k3, fc.setpoints, fc.controller, fc.compensation_iterations,
+                 asd(cfg.sim), asd(cfg.model))  # fmt: skip
+    if fc.setpoints == "compensated":
+        if cache.fresh("setpoints", k_sp, "setpoints.csv"):
+            traj = read_trajectory(files["setpoints.csv"])
+            reused.append("setpoints")
+        else:
+            from magnasketch.compensation import precompensate
+
+            weight = ref.pen > 0.5
+            with prog("learning setpoints", fc.compensation_iterations + 1) as advance:
+                traj, comp = precompensate(
+                    traj, cfg, controller=fc.controller,
+                    iterations=fc.compensation_iterations, weight=weight, progress=advance,
+                )  # fmt: skip
+            write_trajectory(traj, files["setpoints.csv"])
+            cache.store("setpoints", k_sp)
+            for line in comp.lines():
+                say(line)
+
+    # 5. fly
+    k4 = _hash("fly", k_sp, uri, seed, asd(cfg.sim), asd(cfg.flight), asd(cfg.model))
     if uri == "sim://" and cache.fresh("fly", k4, "log.csv", "ink.png", "metrics.json"):
         reused.append("fly")
     else:
@@ -180,7 +202,7 @@ def run_draw(
         json.loads(files["metrics.json"].read_text()) if files["metrics.json"].is_file() else {}
     )
 
-    # 5. report (cheap to redo; always reflects the files above)
+    # 6. report (cheap to redo; always reflects the files above)
     from magnasketch.flightlog import read_flight_log
     from magnasketch.model.equilibrium import in_contact
     from magnasketch.results.report import write_report

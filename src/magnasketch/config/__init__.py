@@ -237,6 +237,12 @@ def _validate(cfg: Config, source: str) -> None:
         raise UserError(f"{source}: mpc.substeps must be between 1 and 50")
     if cfg.mpc.linearization not in ("reference", "hover"):
         raise UserError(f"{source}: mpc.linearization must be 'reference' or 'hover'")
+    if cfg.flight.setpoints not in ("compensated", "trajectory"):
+        raise UserError(f"{source}: flight.setpoints must be 'compensated' or 'trajectory'")
+    if cfg.flight.controller not in ("pid", "mellinger"):
+        raise UserError(f"{source}: flight.controller must be 'pid' or 'mellinger'")
+    if not 0 <= cfg.flight.compensation_iterations <= 30:
+        raise UserError(f"{source}: flight.compensation_iterations must be between 0 and 30")
     if cfg.mpc.terminal not in ("lqr", "q"):
         raise UserError(f"{source}: mpc.terminal must be 'lqr' or 'q'")
 

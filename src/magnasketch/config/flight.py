@@ -25,8 +25,15 @@ class FlightConfig:
     volume_min_m: tuple[float, float, float] = fld((-1.0, -1.0, -0.05), "m", "flight volume min")
     volume_max_m: tuple[float, float, float] = fld((1.0, 1.0, 1.0), "m", "flight volume max")
     max_speed_mps: float = fld(1.0, "m/s", "refuse trajectories faster than this")
+    setpoints: str = fld(
+        "compensated",
+        "",
+        "'compensated': position setpoints learned in the simulator so the onboard controller "
+        "follows the trajectory; 'trajectory': send the trajectory as it is (the paper)",
+    )
+    compensation_iterations: int = fld(6, "", "simulated flights used to learn the setpoints")
     max_command_offset_m: float = fld(
-        0.08, "m", "refuse compensated setpoints further than this from the trajectory"
+        0.15, "m", "refuse compensated setpoints further than this from the trajectory"
     )
     max_tilt_deg: float = fld(20.0, "deg", "refuse trajectories tilting more than this")
     min_battery_V: float = fld(3.4, "V", "refuse to fly / land below this battery voltage")
