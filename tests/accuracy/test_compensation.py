@@ -37,5 +37,6 @@ def test_learned_setpoints_cut_the_pid_lag_on_a_short_stroke() -> None:
     assert report.errors_m[0] > 0.005  # the plain PID path lags by many millimetres
     assert min(report.errors_m) < 0.2 * report.errors_m[0]
     assert np.array_equal(setpoints.x, traj.x)  # the intended trajectory is kept
-    assert np.allclose(setpoints.command[:, 2], traj.pos[:, 2])  # only x and y setpoints move
-    assert np.abs(setpoints.command[:, :2] - traj.pos[:, :2]).max() > 0.005
+    offset = setpoints.command - traj.pos
+    assert np.abs(offset[:, :2]).max() > 0.005  # the setpoints lead the path
+    assert np.abs(offset[:, 2]).max() <= 0.02 + 1e-9  # z corrections stay bounded

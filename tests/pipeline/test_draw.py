@@ -14,7 +14,7 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-FILES = ("strokes.svg", "preview.png", "reference.csv", "trajectory.csv", "log.csv", "ink.png",
+FILES = ("strokes.svg", "preview.png", "reference.csv", "trajectory.csv", "setpoints.csv", "log.csv", "ink.png",
          "metrics.json", "report.html")  # fmt: skip
 
 
@@ -34,7 +34,7 @@ def test_draw_small_shape_end_to_end_and_reuse(tmp_path: Path) -> None:
     before = (out / "trajectory.csv").stat().st_mtime_ns
     again = run("draw", "shape:circle:r=0.03", "-o", str(out))
     assert again.returncode == 0, again.stderr
-    assert "reused unchanged stages: strokes, plan, optimize, fly" in again.stdout
+    assert "reused unchanged stages: strokes, plan, optimize, setpoints, fly" in again.stdout
     assert (out / "trajectory.csv").stat().st_mtime_ns == before
     changed = run("draw", "shape:circle:r=0.04", "-o", str(out))
     assert changed.returncode == 0 and "reused" not in changed.stdout
