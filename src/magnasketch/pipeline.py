@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from magnasketch import __version__
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.fileio import atomic_write_text
@@ -126,7 +127,7 @@ def run_draw(
     prog = progress or _no_progress
 
     # 1. strokes
-    k1 = _hash("strokes", input_fingerprint(spec), asd(cfg.board), asd(cfg.drawing))
+    k1 = _hash("strokes", __version__, input_fingerprint(spec), asd(cfg.board), asd(cfg.drawing))
     if cache.fresh("strokes", k1, "strokes.svg", "preview.png"):
         drawing = read_strokes_svg(files["strokes.svg"])
         reused.append("strokes")

@@ -25,6 +25,12 @@ class FlightConfig:
     volume_min_m: tuple[float, float, float] = fld((-1.0, -1.0, -0.05), "m", "flight volume min")
     volume_max_m: tuple[float, float, float] = fld((1.0, 1.0, 1.0), "m", "flight volume max")
     max_speed_mps: float = fld(1.0, "m/s", "refuse trajectories faster than this")
+    thrust_base_pwm: float = fld(
+        0.0,
+        "PWM",
+        "set the PID's hover feed-forward posCtlPid.thrustBase before flying (0 = leave the "
+        "firmware's 36000, tuned for a bare Crazyflie; a stylus makes the drone heavier)",
+    )
     setpoints: str = fld(
         "compensated",
         "",

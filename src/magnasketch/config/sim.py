@@ -88,10 +88,22 @@ class SimConfig:
     lighthouse_jitter_m: float = fld(
         0.0005, "m", "white position noise SD per axis (0.7 mm RMS step-to-step)"
     )
-    lighthouse_bias_m: float = fld(
-        0.003, "m", "slowly varying position bias SD per axis (Lighthouse distortion over a board)"
+    lighthouse_field_m: float = fld(
+        0.01,
+        "m",
+        "position-dependent error of the positioning system, SD per axis (~1 cm absolute)",
     )
-    lighthouse_bias_tau_s: float = fld(5.0, "s", "correlation time of the bias")
+    lighthouse_field_scale_m: float = fld(
+        2.0, "m", "wavelength of that error field (room-scale: base-station geometry)"
+    )
+    board_calibrated: bool = fld(
+        True,
+        "",
+        "the board pose was measured with the same positioning system (calibrate-board): the "
+        "field's affine part over the board cancels, only its curvature remains",
+    )
+    lighthouse_bias_m: float = fld(0.0005, "m", "slow drift of the estimate over time, SD per axis")
+    lighthouse_bias_tau_s: float = fld(30.0, "s", "correlation time of the drift")
     velocity_noise_mps: float = fld(0.003, "m/s", "white velocity-estimate noise SD per axis")
     gyro_noise_radps: float = fld(0.002, "rad/s", "white gyro noise SD per axis")
     estimate_delay_s: float = fld(0.0, "s", "age of the position estimate the controller uses")

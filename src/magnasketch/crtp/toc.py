@@ -56,6 +56,7 @@ PARAM_VARS: list[ParamVar] = [
     ParamVar("stabilizer.controller", PARAM_UINT8),
     ParamVar("commander.enHighLevel", PARAM_UINT8),
     ParamVar("kalman.resetEstimation", PARAM_UINT8),
+    ParamVar("posCtlPid.thrustBase", 0x09),  # uint16
     ParamVar("sim.virtual", PARAM_UINT8, readonly=True, vehicle=False),
 ]
 

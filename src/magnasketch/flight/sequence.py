@@ -155,6 +155,8 @@ class FlightSequence:
         self._mode = "idle"
         b.set_param("stabilizer.controller", CONTROLLERS[self.controller])
         b.set_param("commander.enHighLevel", 1)
+        if fc.thrust_base_pwm > 0:
+            b.set_param("posCtlPid.thrustBase", int(round(fc.thrust_base_pwm)))
         self._wait_estimator()
         if self._abort_reason is not None:
             self._event(f"not taking off: {self._abort_reason}")

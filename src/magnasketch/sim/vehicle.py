@@ -111,7 +111,9 @@ class VirtualCrazyflie(Telemetry):
         self.x[0], self.x[1], self.x[2], self.x[3] = start_xy[0], start_xy[1], self.floor_z, 1.0
         self.controller = controller
         self.commander = Commander()
-        self.estimator = LighthouseEstimator(sc, noise, self.rng, 1.0 / FRAME_HZ)
+        self.estimator = LighthouseEstimator(
+            sc, noise, self.rng, 1.0 / FRAME_HZ, (cfg.board.width_m, cfg.board.height_m)
+        )
         self.poscon = PositionController(sc, FRAME_HZ)
         self.att_g = attitude_gains(sc)
         self.att_s = np.zeros(N_ATT_STATE)
@@ -137,6 +139,7 @@ class VirtualCrazyflie(Telemetry):
             "stabilizer.controller": float(CONTROLLERS[controller]),
             "commander.enHighLevel": 1.0,
             "kalman.resetEstimation": 0.0,
+            "posCtlPid.thrustBase": float(sc.thrust_base_pwm),
         }
         self.crashed = False
         self.status = "ok"
@@ -343,6 +346,10 @@ class VirtualCrazyflie(Telemetry):
                 raise ValueError("stabilizer.controller must be 1 (PID) or 2 (Mellinger)")
             self.controller = names[int(v)]
             self._reset_controllers()
+        elif name == "posCtlPid.thrustBase":
+            if not 0 <= v <= 65535:
+                raise ValueError("posCtlPid.thrustBase must be 0..65535")
+            self.poscon.thrust_base = v
         elif name == "kalman.resetEstimation" and v != 0:
             self.estimator.reset()
             v = 0.0
