@@ -65,6 +65,7 @@ def run_compare(
     *,
     seeds: int = 3,
     methods: tuple[str, ...] = METHODS,
+    vehicle_kwargs: dict[str, Any] | None = None,
     say: Callable[[str], None] = print,
     progress: Callable[[str, int], Any] | None = None,
 ) -> list[dict[str, Any]]:
@@ -107,19 +108,26 @@ def run_compare(
                         mcfg, planning=dataclasses.replace(mcfg.planning, speed_mps=speed)
                     )
                 ref = plan(drawing, mcfg).reference
-                traj = None
+                traj = setpoints = None
                 if method != "hl":
                     traj, _ = track(ref, mcfg)
                 for seed in range(seeds):
                     run_dir = out / "runs" / dname / method / f"seed{seed}"
                     if method == "hl":
-                        res = fly_hl_baseline(cfg, ref, run_dir, seed=seed, strokes=strokes)
-                    else:
+                        res = fly_hl_baseline(cfg, ref, run_dir, seed=seed, strokes=strokes,
+                                              vehicle_kwargs=vehicle_kwargs)  # fmt: skip
+                        m, log_path, ink = res.metrics, res.log_path, res.ink_path
+                    elif method == "ours":
+                        if setpoints is None:
+                            setpoints = ours_setpoints(traj, ref, cfg)
+                        m, log_path, ink = fly_ours(setpoints, strokes, cfg, run_dir, seed,
+                                                    vehicle_kwargs)  # fmt: skip
+                    else:  # the paper's: its trajectory streamed to the stock PID
                         res = fly_lowlevel(cfg, traj, run_dir, seed=seed, strokes=strokes,
-                                           controller=cfg.sim.controller)  # fmt: skip
-                    m = res.metrics
-                    rows.append(_row(dname, method, seed, m, res.log_path))
-                    inks.setdefault((dname, method), res.ink_path)
+                                           controller="pid", vehicle_kwargs=vehicle_kwargs)  # fmt: skip
+                        m, log_path, ink = res.metrics, res.log_path, res.ink_path
+                    rows.append(_row(dname, method, seed, m, log_path))
+                    inks.setdefault((dname, method), ink)
                     done += 1
                     advance(done, total)
     finally:
@@ -128,6 +136,31 @@ def run_compare(
     _write_outputs(out, rows, inks, drawings, methods)
     say(f"wrote {out / 'comparison.md'}, {out / 'comparison.csv'}, {out / 'comparison.png'}")
     return rows
+
+
+def ours_setpoints(traj: Any, ref: Any, cfg: Config) -> Any:
+    """Our default setpoints for ``traj``: compensated for the onboard controller if configured."""
+    if cfg.flight.setpoints != "compensated":
+        return traj
+    from magnasketch.compensation import precompensate
+
+    sp, _ = precompensate(traj, cfg, controller=cfg.flight.controller,
+                          iterations=cfg.flight.compensation_iterations, weight=ref.pen > 0.5)  # fmt: skip
+    return sp
+
+
+def fly_ours(traj: Any, strokes: list[np.ndarray], cfg: Config, run_dir: Path, seed: int,
+             vehicle_kwargs: dict[str, Any] | None = None) -> tuple[dict[str, Any], Path, Path]:  # fmt: skip
+    """Fly with our flight sequence on the simulator; (metrics, log path, ink path)."""
+    from magnasketch.flight.board import BoardPose
+    from magnasketch.flight.run import fly, make_backend
+
+    start = (float(traj.pos[0, 0]), float(traj.pos[0, 1]))
+    backend = make_backend("sim://", cfg, BoardPose(), seed=seed, start_xy=start,
+                           vehicle_kwargs=vehicle_kwargs)  # fmt: skip
+    fly(traj, backend, cfg, run_dir, strokes=strokes)
+    m = json.loads((Path(run_dir) / "metrics.json").read_text())
+    return m, Path(run_dir) / "log.csv", Path(run_dir) / "ink.png"
 
 
 def _row(drawing: str, method: str, seed: int, m: dict[str, Any], log_path: Path) -> dict[str, Any]:

@@ -35,13 +35,16 @@ def make_backend(
     vehicle: str = "auto",
     seed: int = 0,
     start_xy: tuple[float, float] = (0.0, 0.0),
+    vehicle_kwargs: dict[str, Any] | None = None,
 ) -> Backend:
-    """``sim://`` (in-process virtual Crazyflie), else a cflib link (radio/usb/udp)."""
+    """``sim://`` (in-process virtual Crazyflie), else a cflib link (radio/usb/udp).
+    ``vehicle_kwargs`` reach the virtual drone (e.g. ``truth=`` a perturbed model,
+    ``board_offset_m=``), for robustness studies."""
     if uri.startswith("sim://"):
         from magnasketch.flight.simbackend import SimBackend, make_vehicle
 
         v = make_vehicle(cfg, vehicle, seed=seed, controller=cfg.flight.controller,
-                         noise=cfg.sim.noise, start_xy=start_xy)  # fmt: skip
+                         noise=cfg.sim.noise, start_xy=start_xy, **(vehicle_kwargs or {}))  # fmt: skip
         return SimBackend(v, board)
     from magnasketch.flight.crazyflie import CflibBackend
 

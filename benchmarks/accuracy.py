@@ -1,0 +1,205 @@
+"""Drawing accuracy in the simulator, side by side in one run (issue: "an order of magnitude better").
+
+    python benchmarks/accuracy.py [--seeds 5] [--drawings figure8,circle,cloud,cat,text:hi] [--quick]
+
+For each drawing and method (the paper's HL baseline, the paper's MPC with magnet dynamics streamed to
+the stock PID, and our default pipeline), Lighthouse noise on, it prints every metric as mean +- SD
+over seeds and the paper/ours ratio; then a robustness sweep of our pipeline with the real drone
+differing from the model (magnet pull and friction +-50 %, board height +-3 mm, 20 ms radio latency,
+5 % setpoint loss) while the setpoints are still learned on the nominal model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from magnasketch.compare import _paper_cfg, drawing_spec, fly_ours, ours_setpoints
+from magnasketch.config import load_config, preset
+from magnasketch.drawing import load_drawing
+from magnasketch.mpc.tracker import track
+from magnasketch.planning.planner import plan
+from magnasketch.sim.sequence import fly_hl_baseline, fly_lowlevel
+
+TARGETS = "targets: spatial mean <= 2 mm, p95 <= 5 mm; temporal x, y <= 5 mm; coverage >= 98 %; stray <= 1 %"
+
+
+def metrics_row(m: dict) -> dict[str, float]:
+    te = m.get("temporal_error_mean_m") or {}
+    ink = float(m.get("ink_length_m") or np.nan)
+    return {
+        "tx_mm": 1e3 * float(te.get("x", np.nan)),
+        "ty_mm": 1e3 * float(te.get("y", np.nan)),
+        "sp_mean_mm": 1e3 * float(m.get("spatial_error_mean_m", np.nan)),
+        "sp_p95_mm": 1e3 * float(m.get("spatial_error_p95_m", np.nan)),
+        "coverage_pct": 100 * float(m.get("coverage", np.nan)),
+        "stray_pct": 100 * float(m.get("stray_ink_m", np.nan)) / ink if ink > 0 else np.nan,
+    }
+
+
+def fmt(vals: list[dict[str, float]], key: str) -> str:
+    v = np.array([r[key] for r in vals])
+    return f"{np.nanmean(v):7.2f} +-{np.nanstd(v):5.2f}"
+
+
+def run_drawing(name: str, cfg, seeds: int, tmp: Path) -> dict[str, list[dict[str, float]]]:  # type: ignore[no-untyped-def]
+    board_cfg = dataclasses.replace(cfg, board=preset("paper").board)
+    drawing = load_drawing(drawing_spec(name), board_cfg)
+    strokes = list(drawing.strokes)
+    out: dict[str, list[dict[str, float]]] = {"hl": [], "paper mpc+pid": [], "ours": []}
+    pcfg = _paper_cfg("paper", board_cfg, name)
+    if name in ("figure8", "circle", "cloud"):
+        pcfg = dataclasses.replace(
+            pcfg, planning=dataclasses.replace(pcfg.planning, speed_mps=drawing.pen_down_m / 10.0)
+        )
+    pref = plan(drawing, pcfg).reference
+    ptraj, _ = track(pref, pcfg)
+    ref = plan(drawing, board_cfg).reference
+    traj, _ = track(ref, board_cfg)
+    sp = ours_setpoints(traj, ref, board_cfg)
+    times = {
+        "paper": float((pref.pen > 0.5).sum()) * pref.dt,
+        "ours": float((ref.pen > 0.5).sum()) * ref.dt,
+    }
+    for seed in range(seeds):
+        d = tmp / f"{name}-{seed}"
+        out["hl"].append(
+            metrics_row(
+                fly_hl_baseline(board_cfg, pref, d / "hl", seed=seed, strokes=strokes).metrics
+            )
+        )
+        out["paper mpc+pid"].append(
+            metrics_row(
+                fly_lowlevel(board_cfg, ptraj, d / "ll", seed=seed, strokes=strokes).metrics
+            )
+        )
+        out["ours"].append(metrics_row(fly_ours(sp, strokes, board_cfg, d / "ours", seed)[0]))
+    out["_times"] = [times]  # type: ignore[list-item]
+    return out
+
+
+def robustness(name: str, cfg, seeds: int, tmp: Path) -> None:  # type: ignore[no-untyped-def]
+    board_cfg = dataclasses.replace(cfg, board=preset("paper").board)
+    drawing = load_drawing(drawing_spec(name), board_cfg)
+    strokes = list(drawing.strokes)
+    ref = plan(drawing, board_cfg).reference
+    traj, _ = track(ref, board_cfg)
+    sp = ours_setpoints(traj, ref, board_cfg)  # learned on the nominal model only
+    m = board_cfg.model
+    cases = [
+        ("nominal", board_cfg, {}),
+        (
+            "magnet -50 %",
+            board_cfg,
+            {"truth": dataclasses.replace(m, magnet_pull_N=0.5 * m.magnet_pull_N)},
+        ),
+        (
+            "magnet +50 %",
+            board_cfg,
+            {"truth": dataclasses.replace(m, magnet_pull_N=1.5 * m.magnet_pull_N)},
+        ),
+        (
+            "friction -50 %",
+            board_cfg,
+            {"truth": dataclasses.replace(m, friction_mu=0.5 * m.friction_mu)},
+        ),
+        (
+            "friction +50 %",
+            board_cfg,
+            {"truth": dataclasses.replace(m, friction_mu=1.5 * m.friction_mu)},
+        ),
+        ("board -3 mm", board_cfg, {"board_offset_m": -0.003}),
+        ("board +3 mm", board_cfg, {"board_offset_m": 0.003}),
+        (
+            "latency 20 ms",
+            dataclasses.replace(
+                board_cfg, sim=dataclasses.replace(board_cfg.sim, radio_latency_s=0.02)
+            ),
+            {},
+        ),
+        (
+            "loss 5 %",
+            dataclasses.replace(board_cfg, sim=dataclasses.replace(board_cfg.sim, radio_loss=0.05)),
+            {},
+        ),
+    ]
+    print(f"\nrobustness of ours on {name} ({seeds} seeds; setpoints learned on the nominal model)")
+    print(
+        f"{'case':16s} {'spatial mean':>15s} {'p95':>15s} {'temporal x':>15s} {'temporal y':>15s} {'coverage %':>15s} {'stray %':>15s}"
+    )
+    for label, fcfg, vk in cases:
+        rows = [
+            metrics_row(fly_ours(sp, strokes, fcfg, tmp / f"rob-{name}-{label}-{s}", s, vk)[0])
+            for s in range(seeds)
+        ]
+        print(
+            f"{label:16s} "
+            + " ".join(
+                fmt(rows, k)
+                for k in ("sp_mean_mm", "sp_p95_mm", "tx_mm", "ty_mm", "coverage_pct", "stray_pct")
+            )
+        )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--drawings", default="figure8,circle,cloud,cat,text:hi")
+    ap.add_argument(
+        "--robust", default="circle,text:hi", help="drawings for the robustness sweep ('' = none)"
+    )
+    ap.add_argument("--robust-seeds", type=int, default=2)
+    args = ap.parse_args()
+    cfg = load_config()
+    t0 = time.perf_counter()
+    print(TARGETS)
+    print(
+        "(mm and %, mean +- SD over seeds; Lighthouse noise; the paper's methods at its 10 s timing)"
+    )
+    with tempfile.TemporaryDirectory() as tmpd:
+        tmp = Path(tmpd)
+        for name in [d for d in args.drawings.split(",") if d]:
+            res = run_drawing(name, cfg, args.seeds, tmp)
+            times = res.pop("_times")[0]  # type: ignore[index]
+            print(
+                f"\n{name}: drawing time (pen down) paper {times['paper']:.1f} s, ours {times['ours']:.1f} s"
+            )
+            print(
+                f"{'method':15s} {'temporal x':>15s} {'temporal y':>15s} {'spatial mean':>15s} {'spatial p95':>15s} {'coverage %':>15s} {'stray %':>15s}"
+            )
+            for method, rows in res.items():
+                print(
+                    f"{method:15s} "
+                    + " ".join(
+                        fmt(rows, k)
+                        for k in (
+                            "tx_mm",
+                            "ty_mm",
+                            "sp_mean_mm",
+                            "sp_p95_mm",
+                            "coverage_pct",
+                            "stray_pct",
+                        )
+                    )
+                )
+            ours = res["ours"]
+            for other in ("hl", "paper mpc+pid"):
+                ratio = {
+                    k: np.nanmean([r[k] for r in res[other]]) / np.nanmean([r[k] for r in ours])
+                    for k in ("tx_mm", "ty_mm", "sp_mean_mm")
+                }
+                print(
+                    f"  {other} / ours: temporal x {ratio['tx_mm']:.1f}x, y {ratio['ty_mm']:.1f}x, spatial {ratio['sp_mean_mm']:.1f}x"
+                )
+        for name in [d for d in args.robust.split(",") if d]:
+            robustness(name, cfg, args.robust_seeds, tmp)
+    print(f"\ntotal {time.perf_counter() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
