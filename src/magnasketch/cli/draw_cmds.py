@@ -34,7 +34,7 @@ def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: st
         )
         te = m.get("temporal_error_mean_m")
         if isinstance(te, dict):
-            typer.echo("  temporal error (estimate vs setpoint): " + ", ".join(
+            typer.echo("  temporal error (estimate vs reference): " + ", ".join(
                 f"{k} {v * 1e3:.1f} mm" for k, v in te.items() if isinstance(v, int | float)))  # fmt: skip
         _row("coverage of the strokes", m, "coverage", "%", 100)
         _row("stray ink", m, "stray_ink_m", "mm", 1e3)
