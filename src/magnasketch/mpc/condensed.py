@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from magnasketch.model.errorstate import difference
 from magnasketch.mpc.boxqp import solve_box_qp
 
 
@@ -37,26 +38,9 @@ def linear_term(A, B, Q, Qf, R, dx0, r, c, ur):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def error_state(x, base):  # type: ignore[no-untyped-def]
-    """12-state error of x (13,) from base (13,), attitude as Rodrigues parameters."""
-    e = np.empty(12)
-    for i in range(3):
-        e[i] = x[i] - base[i]
-        e[6 + i] = x[7 + i] - base[7 + i]
-        e[9 + i] = x[10 + i] - base[10 + i]
-    aw, ax, ay, az = base[3], -base[4], -base[5], -base[6]
-    bw, bx, by, bz = x[3], x[4], x[5], x[6]
-    qw = aw * bw - ax * bx - ay * by - az * bz
-    e[3] = (aw * bx + ax * bw + ay * bz - az * by) / qw
-    e[4] = (aw * by - ax * bz + ay * bw + az * bx) / qw
-    e[5] = (aw * bz + ax * by - ay * bx + az * bw) / qw
-    return e
-
-
-@njit(cache=True)
 def mpc_step(x, base, r, c, ur, A, B, Q, Qf, R, H, Hinv, lb, ub, warm, tol, max_iter):  # type: ignore[no-untyped-def]
     """One receding-horizon solve from state x (13,): windows r, c, ur of length N."""
-    g = linear_term(A, B, Q, Qf, R, error_state(x, base), r, c, ur)
+    g = linear_term(A, B, Q, Qf, R, difference(x, base), r, c, ur)
     return solve_box_qp(H, Hinv, g, lb, ub, warm, tol, max_iter)
 
 

@@ -18,44 +18,10 @@ import numpy as np
 from numba import njit
 
 from magnasketch.model.dynamics import rk4_steps
+from magnasketch.model.errorstate import compose, difference
 from magnasketch.mpc.boxqp import OPTIMAL, solve_box_qp
 
 _EPS = 1e-30
-
-
-@njit(cache=True)
-def _compose(x0, d):  # type: ignore[no-untyped-def]
-    """x0 (+) d for an error state d (12,) of any dtype."""
-    x = np.empty(13, dtype=d.dtype)
-    for i in range(3):
-        x[i] = x0[i] + d[i]
-        x[7 + i] = x0[7 + i] + d[6 + i]
-        x[10 + i] = x0[10 + i] + d[9 + i]
-    s = np.sqrt(1.0 + d[3] * d[3] + d[4] * d[4] + d[5] * d[5])
-    bw, bx, by, bz = 1.0 / s, d[3] / s, d[4] / s, d[5] / s
-    aw, ax, ay, az = x0[3], x0[4], x0[5], x0[6]
-    x[3] = aw * bw - ax * bx - ay * by - az * bz
-    x[4] = aw * bx + ax * bw + ay * bz - az * by
-    x[5] = aw * by - ax * bz + ay * bw + az * bx
-    x[6] = aw * bz + ax * by - ay * bx + az * bw
-    return x
-
-
-@njit(cache=True)
-def _difference(x, x0):  # type: ignore[no-untyped-def]
-    """x (-) x0 as an error state (12,), dtype of x."""
-    e = np.empty(12, dtype=x.dtype)
-    for i in range(3):
-        e[i] = x[i] - x0[i]
-        e[6 + i] = x[7 + i] - x0[7 + i]
-        e[9 + i] = x[10 + i] - x0[10 + i]
-    aw, ax, ay, az = x0[3], -x0[4], -x0[5], -x0[6]
-    bw, bx, by, bz = x[3], x[4], x[5], x[6]
-    qw = aw * bw - ax * bx - ay * by - az * bz
-    e[3] = (aw * bx + ax * bw + ay * bz - az * by) / qw
-    e[4] = (aw * by - ax * bz + ay * bw + az * bx) / qw
-    e[5] = (aw * bz + ax * by - ay * bx + az * bw) / qw
-    return e
 
 
 @njit(cache=True)
@@ -69,19 +35,19 @@ def reference_model(X, U, p, h, ns):  # type: ignore[no-untyped-def]
     for k in range(T):
         x1 = rk4_steps(X[k], U[k], p, h / ns, ns)
         if k + 1 < T:
-            d[k] = _difference(x1, X[k + 1])
+            d[k] = difference(x1, X[k + 1])
         uc = U[k].astype(np.complex128)
         for j in range(12):
             dj = np.zeros(12, np.complex128)
             dj[j] = 1j * _EPS
-            xn = rk4_steps(_compose(X[k], dj), uc, p, h / ns, ns)
-            A[k, :, j] = _difference(xn, x1).imag / _EPS
+            xn = rk4_steps(compose(X[k], dj), uc, p, h / ns, ns)
+            A[k, :, j] = difference(xn, x1).imag / _EPS
         xc = X[k].astype(np.complex128)
         for j in range(4):
             du = uc.copy()
             du[j] += 1j * _EPS
             xn = rk4_steps(xc, du, p, h / ns, ns)
-            B[k, :, j] = _difference(xn, x1).imag / _EPS
+            B[k, :, j] = difference(xn, x1).imag / _EPS
     return A, B, d
 
 

@@ -350,7 +350,8 @@ def _track_hover(mpc, lin, p, base, r, c, ur, X, U, times, iters, kkt, progress,
 
 def _track_ltv(ref, cfg, mpc, p, X, U, times, iters, kkt, progress) -> None:  # type: ignore[no-untyped-def]
     """Receding horizon with the model linearised along the reference (see mpc/ltv.py)."""
-    from magnasketch.mpc.ltv import _difference, ltv_step, reference_model
+    from magnasketch.model.errorstate import difference as error_state
+    from magnasketch.mpc.ltv import ltv_step, reference_model
 
     N, T, h = mpc.N, len(X), cfg.mpc.dt_s
     xref = reference_states(ref, p)
@@ -370,7 +371,7 @@ def _track_ltv(ref, cfg, mpc, p, X, U, times, iters, kkt, progress) -> None:  # 
         t0 = time.perf_counter()
         try:
             du, status, it, res = ltv_step(
-                A, B, d, mpc.Q, mpc.Qf, mpc.R, k, N, _difference(X[k], xpad[k]),
+                A, B, d, mpc.Q, mpc.Qf, mpc.R, k, N, error_state(X[k], xpad[k]),
                 lo[k : k + N].ravel(), hi[k : k + N].ravel(), mpc.tol, mpc.max_iter,
             )  # fmt: skip
         except np.linalg.LinAlgError:
