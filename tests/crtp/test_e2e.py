@@ -247,7 +247,7 @@ def test_setpoints_arrive_in_the_board_frame_scalar_last(serve, tmp_path) -> Non
     from magnasketch.flight.standin import KinematicStandIn
     from magnasketch.trajectory import Trajectory
 
-    cfg = fast_config(hold_s=0.05)
+    cfg = fast_config(hold_s=0.05, send_rates=True)  # rates are sent only when asked
     base = figure8(duration_s=2.0)
     yaw, roll = math.radians(10), math.radians(3)
     q_wxyz = np.array([math.cos(yaw / 2) * math.cos(roll / 2), math.cos(yaw / 2) * math.sin(roll / 2),

@@ -44,7 +44,18 @@ class FlightConfig:
     max_tilt_deg: float = fld(20.0, "deg", "refuse trajectories tilting more than this")
     min_battery_V: float = fld(3.4, "V", "refuse to fly / land below this battery voltage")
     link_timeout_s: float = fld(1.0, "s", "no telemetry for this long counts as a lost link")
-    controller: str = fld("pid", "", "onboard controller for the flight: 'pid' or 'mellinger'")
+    controller: str = fld(
+        "mellinger",
+        "",
+        "onboard controller for the flight: 'mellinger' (uses the setpoint's velocity and "
+        "acceleration; the more accurate in benchmarks/accuracy.py) or 'pid' (the firmware default)",
+    )
+    send_rates: bool = fld(
+        False,
+        "",
+        "send the trajectory's body rates in full-state setpoints (Mellinger feeds them forward; "
+        "off by default: zero rates drew closer in the simulator)",
+    )
     goto_speed_mps: float = fld(0.2, "m/s", "speed of high-level moves between points")
     approach_height_m: float = fld(0.05, "m", "hover this high above the first point first")
     descend_speed_mps: float = fld(0.05, "m/s", "speed of the descent to the first point")

@@ -239,9 +239,8 @@ class FlightSequence:
         q_xyzw = np.column_stack([traj.quat[idx, 1:4], traj.quat[idx, 0]])
         modes = ["hold"] * n_hold + ["draw"] * len(traj)
         refs = traj.pos[idx] if traj.command is not None else None
-        self._stream_setpoints(
-            modes, traj.command_pos[idx], vel, acc, q_xyzw, traj.rates[idx], True, refs
-        )
+        rates = traj.rates[idx] if self.fc.send_rates else np.zeros((len(idx), 3))
+        self._stream_setpoints(modes, traj.command_pos[idx], vel, acc, q_xyzw, rates, True, refs)
 
     def _stream_setpoints(self, modes, pos, vel, acc, q_xyzw, rates, abortable, refs=None) -> None:  # noqa: ANN001
         """Send row k of the arrays at ``start + k dt`` (deadline-paced; late rows are skipped).
