@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from magnasketch.compare import _paper_cfg, drawing_spec, fly_ours, ours_setpoints
+from magnasketch.compare import drawing_spec, fly_ours, ours_setpoints, paper_config
 from magnasketch.config import load_config, preset
 from magnasketch.drawing import load_drawing
 from magnasketch.mpc.tracker import track
@@ -52,7 +52,7 @@ def run_drawing(name: str, cfg, seeds: int, tmp: Path) -> dict[str, list[dict[st
     drawing = load_drawing(drawing_spec(name), board_cfg)
     strokes = list(drawing.strokes)
     out: dict[str, list[dict[str, float]]] = {"hl": [], "paper mpc+pid": [], "ours": []}
-    pcfg = _paper_cfg("paper", board_cfg, name)
+    pcfg = paper_config("paper", board_cfg, name)
     if name in ("figure8", "circle", "cloud"):
         pcfg = dataclasses.replace(
             pcfg, planning=dataclasses.replace(pcfg.planning, speed_mps=drawing.pen_down_m / 10.0)

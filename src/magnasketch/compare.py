@@ -45,7 +45,8 @@ def drawing_spec(name: str) -> str:
     return DRAWINGS.get(name, name)
 
 
-def _paper_cfg(name: str, user: Config, drawing: str) -> Config:
+def paper_config(name: str, user: Config, drawing: str) -> Config:
+    """The paper's preset ``name`` with its horizon for ``drawing``, its timing profile and board."""
     base = preset(name)
     horizon = PAPER_HORIZON.get(drawing, 20)
     return dataclasses.replace(
@@ -99,7 +100,7 @@ def run_compare(
                 mcfg = (
                     cfg
                     if method == "ours"
-                    else _paper_cfg("paper" if method == "mpc-magnet" else "paper-free", cfg, dname)
+                    else paper_config("paper" if method == "mpc-magnet" else "paper-free", cfg, dname)
                 )
                 if method != "ours" and dname in PAPER_TIMED:
                     # the paper drew each test shape as 1000 evenly spaced points, one per 10 ms
