@@ -154,8 +154,15 @@ def main() -> None:
         "--robust", default="circle,text:hi", help="drawings for the robustness sweep ('' = none)"
     )
     ap.add_argument("--robust-seeds", type=int, default=2)
+    ap.add_argument(
+        "--speed", type=float, default=None, help="our drawing speed (m/s; default 0.1)"
+    )
     args = ap.parse_args()
     cfg = load_config()
+    if args.speed is not None:
+        cfg = dataclasses.replace(
+            cfg, planning=dataclasses.replace(cfg.planning, speed_mps=args.speed)
+        )
     t0 = time.perf_counter()
     print(TARGETS)
     print(
