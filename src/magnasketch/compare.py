@@ -12,6 +12,7 @@ planner's default. Results: comparison.csv (one row per drawing, method and seed
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import io
@@ -89,9 +90,8 @@ def run_compare(
     inks: dict[tuple[str, str], Path] = {}
     total = len(drawings) * len(methods) * seeds
     done = 0
-    ctx = progress("comparing", total) if progress else None
-    advance = ctx.__enter__() if ctx else (lambda d, t: None)
-    try:
+    bar = progress("comparing", total) if progress else contextlib.nullcontext(lambda d, t: None)
+    with bar as advance:
         for dname in drawings:
             # the paper's board, so its shapes keep their size, for every method alike
             drawing = load_drawing(drawing_spec(dname), paper_board)
@@ -100,7 +100,9 @@ def run_compare(
                 mcfg = (
                     cfg
                     if method == "ours"
-                    else paper_config("paper" if method == "mpc-magnet" else "paper-free", cfg, dname)
+                    else paper_config(
+                        "paper" if method == "mpc-magnet" else "paper-free", cfg, dname
+                    )
                 )
                 if method != "ours" and dname in PAPER_TIMED:
                     # the paper drew each test shape as 1000 evenly spaced points, one per 10 ms
@@ -131,9 +133,6 @@ def run_compare(
                     inks.setdefault((dname, method), ink)
                     done += 1
                     advance(done, total)
-    finally:
-        if ctx:
-            ctx.__exit__(None, None, None)
     _write_outputs(out, rows, inks, drawings, methods)
     say(f"wrote {out / 'comparison.md'}, {out / 'comparison.csv'}, {out / 'comparison.png'}")
     return rows

@@ -24,6 +24,7 @@ import numpy as np
 
 from magnasketch.config import Config
 from magnasketch.errors import UserError
+from magnasketch.filters import moving_average
 from magnasketch.trajectory import Trajectory
 
 
@@ -46,14 +47,6 @@ class CompensationReport:
 
 CONTACT_Z_M = 0.0005
 """A drone within this of the board surface (z) counts as touching it."""
-
-
-def smooth(a: np.ndarray, taps: int) -> np.ndarray:
-    """Centred moving average along axis 0, edges repeated (zero phase)."""
-    pad = taps // 2
-    ap = np.concatenate([np.repeat(a[:1], pad, axis=0), a, np.repeat(a[-1:], pad, axis=0)])
-    c = np.cumsum(np.vstack([np.zeros((1, a.shape[1])), ap]), axis=0)
-    return (c[taps:] - c[:-taps]) / taps
 
 
 def lag_steps(target: np.ndarray, actual: np.ndarray, max_lag: int = 150) -> int:
@@ -176,7 +169,7 @@ def precompensate(
             if it == 0:
                 lead = max(1, lag_steps(traj.pos[:, 0:2], y[:, 0:2]) // 2)
                 ahead = np.vstack([e[lead:], np.repeat(e[-1:], lead, axis=0)])
-                step = gain * smooth(ahead, taps)
+                step = gain * moving_average(ahead, taps)
             else:  # identify the closed loop from every change so far, then invert it
                 pairs_s.append(setpoints - prev_s)
                 pairs_y.append(y - prev_y)
@@ -190,7 +183,7 @@ def precompensate(
                         deconvolve(e[:, 2:3], g_z, regularisation),
                     ]
                 )
-                step = smooth(step, 5)
+                step = moving_average(step, 5)
             prev_s, prev_y = setpoints.copy(), y.copy()
             setpoints += step
             setpoints[:, 2] = np.clip(setpoints[:, 2], z_floor, traj.pos[:, 2] + max_z_offset_m)

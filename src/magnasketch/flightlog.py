@@ -24,7 +24,7 @@ from typing import IO
 
 import numpy as np
 
-from magnasketch.csvtable import read_numeric_csv, require_columns
+from magnasketch.csvtable import require_columns
 from magnasketch.errors import UserError
 
 FLIGHTLOG_HEADER = [
@@ -146,5 +146,4 @@ __all__ = [
     "FlightLogWriter",
     "FlightLog",
     "read_flight_log",
-    "read_numeric_csv",
 ]

@@ -8,6 +8,7 @@ reuses the file and says so.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -248,13 +249,5 @@ def _fly(traj, drawing, cfg: Config, out: Path, uri: str, seed: int, say: Say, p
         )
 
 
-class _NoProgress:
-    def __enter__(self) -> Callable[[int, int], None]:
-        return lambda done, total: None
-
-    def __exit__(self, *a: object) -> None:
-        return None
-
-
-def _no_progress(stage: str, total: int) -> _NoProgress:
-    return _NoProgress()
+def _no_progress(stage: str, total: int) -> contextlib.nullcontext[Callable[[int, int], None]]:
+    return contextlib.nullcontext(lambda done, total: None)

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from magnasketch.compensation import deconvolve, fit_fir, lag_steps, precompensate, smooth
+from magnasketch.compensation import deconvolve, fit_fir, lag_steps, precompensate
 from magnasketch.config import load_config
 from magnasketch.drawing import Drawing
+from magnasketch.filters import moving_average as smooth
 from magnasketch.mpc.tracker import track
 from magnasketch.planning.planner import plan
 

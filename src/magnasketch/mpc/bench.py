@@ -34,6 +34,7 @@ class MethodResult:
     trajectory_s: float
     estimated: bool
     max_du_error: float
+    not_optimal: int = 0
 
 
 def _paper_cvxpy(mpc: CondensedMPC, dx0, r, c, ur, solver: str) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -53,12 +54,7 @@ def _paper_cvxpy(mpc: CondensedMPC, dx0, r, c, ur, solver: str) -> np.ndarray:  
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # ECOS: "solution may be inaccurate"; counted instead
         prob.solve(solver=solver)
-    if prob.status != "optimal":
-        INACCURATE[0] += 1
-    return np.asarray(U.value).T
-
-
-INACCURATE = [0]
+    return np.asarray(U.value).T, str(prob.status)
 
 
 class _CvxpyParam:
@@ -162,7 +158,6 @@ def run_benchmark(
     """Run all methods on ``ref`` with horizon ``horizon``; see the module docstring."""
     import cvxpy as cp
 
-    INACCURATE[0] = 0
     ref, _ = consistent(ref)
     ltv_cfg = cfg
     cfg = dataclasses.replace(cfg, mpc=dataclasses.replace(cfg.mpc, linearization="hover"))
@@ -209,12 +204,16 @@ def run_benchmark(
         )  # fmt: skip
 
     solver = "ECOS" if "ECOS" in cp.installed_solvers() else "CLARABEL"
-    record(
-        f"paper: cvxpy rebuilt each step + {solver}",
-        lambda *a: _paper_cvxpy(mpc, *a, solver=solver),
-        sub[:paper_steps],
-        True,
-    )
+    not_optimal = 0
+
+    def paper(*a):  # type: ignore[no-untyped-def]
+        nonlocal not_optimal
+        du, status = _paper_cvxpy(mpc, *a, solver=solver)
+        not_optimal += status != "optimal"
+        return du
+
+    record(f"paper: cvxpy rebuilt each step + {solver}", paper, sub[:paper_steps], True)
+    results[-1].not_optimal = not_optimal
     param = _CvxpyParam(mpc)
     record("cvxpy with parameters + Clarabel", param.solve, sub, True)
     osq = _Osqp(mpc)
@@ -255,8 +254,8 @@ def format_results(results: list[MethodResult], horizon: int, steps: int) -> str
         lines.append(
             f"{r.name:54s} {r.median_s * 1e3:10.3f} {r.p99_s * 1e3:9.3f} {r.trajectory_s:9.3f}{est} {paper / r.trajectory_s:8.0f}x {r.max_du_error:17.2e}"
         )
-    if INACCURATE[0]:
+    if results[0].not_optimal:
         lines.append(
-            f"(the paper's approach: {INACCURATE[0]} of {results[0].solves} solves not 'optimal', e.g. ECOS 'optimal_inaccurate')"
+            f"(the paper's approach: {results[0].not_optimal} of {results[0].solves} solves not 'optimal', e.g. ECOS 'optimal_inaccurate')"
         )
     return "\n".join(lines)

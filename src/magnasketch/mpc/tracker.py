@@ -15,6 +15,7 @@ import numpy as np
 
 from magnasketch.config import Config
 from magnasketch.errors import SolverError, UserError
+from magnasketch.filters import moving_average
 from magnasketch.model import params as P
 from magnasketch.model.attitude import difference, quat_conj, quat_mul, thrust_attitude
 from magnasketch.model.dynamics import contact_batch, rk4_steps, state_derivative
@@ -73,21 +74,13 @@ def consistent(ref: Reference, rtol: float = 0.2) -> tuple[Reference, str | None
     scale = max(float(np.abs(v_pos).max()), 1e-6)
     if float(np.abs(ref.vel - v_pos).max()) <= rtol * scale:
         return ref, None
-    acc = _smooth(np.gradient(v_pos, ref.dt, axis=0), 7)
+    acc = moving_average(np.gradient(v_pos, ref.dt, axis=0), 7)
     note = (
         "reference velocities do not match its positions (max "
         f"{np.abs(ref.vel).max():.3g} m/s written, {scale:.3g} m/s implied): using velocities "
         "and accelerations differentiated from the positions"
     )
     return replace(ref, vel=v_pos, acc=acc), note
-
-
-def _smooth(a: np.ndarray, taps: int) -> np.ndarray:
-    """Centred moving average along axis 0 (edges repeat): tames finite-difference spikes."""
-    pad = taps // 2
-    ap = np.concatenate([np.repeat(a[:1], pad, axis=0), a, np.repeat(a[-1:], pad, axis=0)])
-    c = np.cumsum(np.vstack([np.zeros((1, a.shape[1])), ap]), axis=0)
-    return (c[taps:] - c[:-taps]) / taps
 
 
 MAX_REFERENCE_TILT_RAD = np.radians(20.0)

@@ -16,6 +16,7 @@ import numpy as np
 
 from magnasketch.config import Config, PlanningConfig
 from magnasketch.drawing import Drawing
+from magnasketch.filters import moving_average
 from magnasketch.planning.checks import check_drawing, planning_settings, profile_name
 from magnasketch.planning.paper_profiles import finite_difference_stroke, inverse_curvature_stroke
 from magnasketch.planning.path import clean_polyline, rounded_path, split_at_cusps
@@ -81,16 +82,6 @@ def plan_reference(
     """The timed reference for ``drawing`` (see :func:`plan`; profile None = cfg.planning.profile,
     'trapezoid' unless configured)."""
     return plan(drawing, cfg, profile, **overrides).reference
-
-
-def moving_average(x: np.ndarray, taps: int) -> np.ndarray:
-    """Centred moving average over ``taps`` (odd) rows, holding the first and last rows beyond the
-    ends. Averages of vectors never exceed the largest of them, so speed and acceleration limits
-    survive, and the acceleration changes by at most 2 a_max / taps per sample."""
-    half = taps // 2
-    padded = np.concatenate([np.repeat(x[:1], half, 0), x, np.repeat(x[-1:], half, 0)])
-    c = np.cumsum(np.concatenate([np.zeros((1, x.shape[1])), padded]), axis=0)
-    return (c[taps:] - c[:-taps]) / taps
 
 
 def _segments(strokes: list[np.ndarray], p: PlanningConfig, profile: str) -> list[Segment]:
