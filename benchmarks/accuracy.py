@@ -1,6 +1,7 @@
 """Drawing accuracy in the simulator, side by side in one run (issue: "an order of magnitude better").
 
-    python benchmarks/accuracy.py [--seeds 5] [--drawings figure8,circle,cloud,cat,text:hi] [--quick]
+    python benchmarks/accuracy.py [--seeds 5] [--drawings figure8,circle,cloud,cat,text:hi]
+        [--robust circle,text:hi] [--speed 0.1] [--config my.toml] [--ours-only]
 
 For each drawing and method (the paper's HL baseline, the paper's MPC with magnet dynamics streamed to
 the stock PID, and our default pipeline), Lighthouse noise on, it prints every metric as mean +- SD
@@ -47,11 +48,17 @@ def fmt(vals: list[dict[str, float]], key: str) -> str:
     return f"{np.nanmean(v):7.2f} +-{np.nanstd(v):5.2f}"
 
 
-def run_drawing(name: str, cfg, seeds: int, tmp: Path) -> dict[str, list[dict[str, float]]]:  # type: ignore[no-untyped-def]
+def run_drawing(
+    name: str,
+    cfg,
+    seeds: int,
+    tmp: Path,
+    methods: tuple[str, ...] = ("hl", "paper mpc+pid", "ours"),
+) -> dict[str, list[dict[str, float]]]:  # type: ignore[no-untyped-def]
     board_cfg = dataclasses.replace(cfg, board=preset("paper").board)
     drawing = load_drawing(drawing_spec(name), board_cfg)
     strokes = list(drawing.strokes)
-    out: dict[str, list[dict[str, float]]] = {"hl": [], "paper mpc+pid": [], "ours": []}
+    out: dict[str, list[dict[str, float]]] = {m: [] for m in methods}
     pcfg = paper_config("paper", board_cfg, name)
     if name in ("figure8", "circle", "cloud"):
         pcfg = dataclasses.replace(
@@ -68,16 +75,12 @@ def run_drawing(name: str, cfg, seeds: int, tmp: Path) -> dict[str, list[dict[st
     }
     for seed in range(seeds):
         d = tmp / f"{name}-{seed}"
-        out["hl"].append(
-            metrics_row(
-                fly_hl_baseline(board_cfg, pref, d / "hl", seed=seed, strokes=strokes).metrics
-            )
-        )
-        out["paper mpc+pid"].append(
-            metrics_row(
-                fly_lowlevel(board_cfg, ptraj, d / "ll", seed=seed, strokes=strokes).metrics
-            )
-        )
+        if "hl" in out:
+            res = fly_hl_baseline(board_cfg, pref, d / "hl", seed=seed, strokes=strokes)
+            out["hl"].append(metrics_row(res.metrics))
+        if "paper mpc+pid" in out:
+            res = fly_lowlevel(board_cfg, ptraj, d / "ll", seed=seed, strokes=strokes)
+            out["paper mpc+pid"].append(metrics_row(res.metrics))
         out["ours"].append(metrics_row(fly_ours(sp, strokes, board_cfg, d / "ours", seed)[0]))
     out["_times"] = [times]  # type: ignore[list-item]
     return out
@@ -157,8 +160,13 @@ def main() -> None:
     ap.add_argument(
         "--speed", type=float, default=None, help="our drawing speed (m/s; default 0.1)"
     )
+    ap.add_argument("--config", default=None, help="a TOML of overrides for our pipeline")
+    ap.add_argument(
+        "--ours-only", action="store_true", help="skip the paper's methods (quicker experiments)"
+    )
     args = ap.parse_args()
-    cfg = load_config()
+    cfg = load_config(None, args.config)
+    methods = ("ours",) if args.ours_only else ("hl", "paper mpc+pid", "ours")
     if args.speed is not None:
         cfg = dataclasses.replace(
             cfg, planning=dataclasses.replace(cfg.planning, speed_mps=args.speed)
@@ -171,7 +179,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmpd:
         tmp = Path(tmpd)
         for name in [d for d in args.drawings.split(",") if d]:
-            res = run_drawing(name, cfg, args.seeds, tmp)
+            res = run_drawing(name, cfg, args.seeds, tmp, methods)
             times = res.pop("_times")[0]  # type: ignore[index]
             print(
                 f"\n{name}: drawing time (pen down) paper {times['paper']:.1f} s, ours {times['ours']:.1f} s"
@@ -195,7 +203,7 @@ def main() -> None:
                     )
                 )
             ours = res["ours"]
-            for other in ("hl", "paper mpc+pid"):
+            for other in [m for m in res if m != "ours"]:
                 ratio = {
                     k: np.nanmean([r[k] for r in res[other]]) / np.nanmean([r[k] for r in ours])
                     for k in ("tx_mm", "ty_mm", "sp_mean_mm")

@@ -47,13 +47,14 @@ def drawing_spec(name: str) -> str:
 
 
 def paper_config(name: str, user: Config, drawing: str) -> Config:
-    """The paper's preset ``name`` with its horizon for ``drawing``, its timing profile and board."""
+    """The paper's preset ``name`` with its horizon for ``drawing``, its timing profile (its own
+    speed, whatever ours is) and board; the user's drawing, simulator and flight settings."""
     base = preset(name)
     horizon = PAPER_HORIZON.get(drawing, 20)
     return dataclasses.replace(
         base,
         mpc=dataclasses.replace(base.mpc, horizon=horizon),
-        planning=dataclasses.replace(user.planning, profile="finite-difference"),
+        planning=dataclasses.replace(base.planning, profile="finite-difference"),
         drawing=user.drawing,
         sim=user.sim,
         flight=user.flight,

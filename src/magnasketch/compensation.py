@@ -108,13 +108,38 @@ def fit_fir(ds: np.ndarray, dy: np.ndarray, taps: int) -> np.ndarray:
 def deconvolve(e: np.ndarray, g: np.ndarray, lam: float) -> np.ndarray:
     """The input change ds minimising |e - g * ds|^2 + lam |ds|^2 per column (FFT, zero phase)."""
     n = len(e)
-    nf = 1 << int(np.ceil(np.log2(n + len(g) + 256)))
+    pad = 2 * len(g) + 256  # each side: the FFT's wrap-around must not carry the end into the start
+    nf = 1 << int(np.ceil(np.log2(n + 2 * pad)))
     G = np.fft.rfft(g, nf)
     out = np.empty_like(e)
     for c in range(e.shape[1]):
-        padded = np.concatenate([e[:, c], np.full(nf - n, e[-1, c])])
-        out[:, c] = np.fft.irfft(np.conj(G) * np.fft.rfft(padded) / (np.abs(G) ** 2 + lam), nf)[:n]
+        head = np.full(pad, e[0, c])
+        tail = np.full(nf - n - pad, e[-1, c])
+        padded = np.concatenate([head, e[:, c], tail])
+        full = np.fft.irfft(np.conj(G) * np.fft.rfft(padded) / (np.abs(G) ** 2 + lam), nf)
+        out[:, c] = full[pad : pad + n]
     return out
+
+
+def end_taper(pos: np.ndarray, max_ramp: int = 50, tol_m: float = 1e-4) -> np.ndarray:
+    """Weights (N,) in [0, 1]: 0 at the first and last sample, rising (raised cosine) to 1 within
+    the stationary hold at each end (at most ``max_ramp`` samples), 1 elsewhere. The first setpoint
+    is where the drone is brought before streaming and held, and the last is where it lifts from:
+    a correction there would move a hovering drone for nothing."""
+    n = len(pos)
+    w = np.ones(n)
+    moved = np.flatnonzero(np.any(np.abs(pos - pos[0]) > tol_m, axis=1))
+    still_head = int(moved[0]) if len(moved) else n
+    moved = np.flatnonzero(np.any(np.abs(pos - pos[-1]) > tol_m, axis=1))
+    still_tail = n - 1 - int(moved[-1]) if len(moved) else n
+    for r, idx in (
+        (min(max_ramp, still_head), np.arange(n)),
+        (min(max_ramp, still_tail), n - 1 - np.arange(n)),
+    ):
+        r = max(r, 1)
+        near = idx < r
+        w[near] *= 0.5 - 0.5 * np.cos(np.pi * idx[near] / r)
+    return w
 
 
 def precompensate(
@@ -147,6 +172,7 @@ def precompensate(
     pairs_y: list[np.ndarray] = []
     prev_s = prev_y = np.zeros((len(traj), 3))
     z_floor = traj.pos[:, 2] - max_z_offset_m
+    taper = end_taper(traj.pos)
     with tempfile.TemporaryDirectory(prefix="magnasketch-ilc-") as tmp:
         for it in range(iterations + 1):
             try:
@@ -185,6 +211,6 @@ def precompensate(
                 )
                 step = moving_average(step, 5)
             prev_s, prev_y = setpoints.copy(), y.copy()
-            setpoints += step
+            setpoints += taper[:, None] * step
             setpoints[:, 2] = np.clip(setpoints[:, 2], z_floor, traj.pos[:, 2] + max_z_offset_m)
     return with_positions(traj, best), CompensationReport(errors, lead, controller)

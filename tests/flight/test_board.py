@@ -70,3 +70,45 @@ def test_fit_board_pose_refuses_collapsed_corners() -> None:
         fit_board_pose(np.zeros((4, 3)) + [0.1, 0.2, 0.0], 0.4, 0.3)
     with pytest.raises(UserError, match="four"):
         fit_board_pose(np.zeros((3, 3)), 0.4, 0.3)
+
+
+def test_grid_fit_maps_a_smooth_positioning_error_over_the_board() -> None:
+    from magnasketch.boardfit import grid_points
+
+    true = BoardPose((0.52, -0.31, 0.204), math.radians(-12))
+    w, h = 0.4, 0.3
+
+    def distortion(pb: np.ndarray) -> np.ndarray:  # a tilt and a bowl, a few mm, as Lighthouse
+        x, y = pb[..., 0], pb[..., 1]
+        return np.stack([0.01 * x + 0.05 * y * y, -0.02 * x * y + 0.008 * y, 0.04 * x * x], -1)
+
+    nominal = grid_points(w, h, 3)
+    pts = np.column_stack([nominal, np.zeros(len(nominal))])
+    measured = true.pos_to_world(pts) + distortion(pts)
+    pose, res = fit_board_pose(measured, w, h, nominal_xy=nominal)
+    rigid, _ = fit_board_pose(measured[[0, 2, 8, 6]], w, h)  # the corners alone: pose only
+    assert pose.map_m and not rigid.map_m and res < 1e-9
+    rng = np.random.default_rng(2)
+    q = np.column_stack(
+        [rng.uniform(-w / 2, w / 2, 50), rng.uniform(-h / 2, h / 2, 50), np.zeros(50)]
+    )
+    seen = true.pos_to_world(q) + distortion(q)  # where the positioning system reads board point q
+    np.testing.assert_allclose(pose.pos_to_world(q), seen, atol=1e-9)
+    np.testing.assert_allclose(
+        pose.pos_to_board(seen), q, atol=1e-6
+    )  # iterated inverse: sub-micron
+    assert np.abs(rigid.pos_to_board(seen) - q).max() > 0.001  # a rigid pose cannot see it
+
+
+def test_board_map_round_trips_through_the_config_toml(tmp_path) -> None:  # noqa: ANN001
+    from magnasketch.config import load_config
+    from magnasketch.flight.calibrate import board_toml
+
+    mp = ((0.001, 0.002, 0.0, 0.01, 0.0, -0.02), (0.0,) * 6, (-0.003, 0.0, 0.001, 0.0, 0.0, 0.0))
+    pose = BoardPose((0.1, 0.2, 0.3), 0.05, mp)
+    f = tmp_path / "board.toml"
+    f.write_text(board_toml(pose, 0.0004))
+    back = BoardPose.from_config(load_config(toml_path=f).flight)
+    np.testing.assert_allclose(back.map_m, mp, atol=1e-9)
+    p = np.array([0.12, -0.07, 0.0])
+    np.testing.assert_allclose(back.pos_to_world(p), pose.pos_to_world(p), atol=1e-6)

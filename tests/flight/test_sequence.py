@@ -193,14 +193,15 @@ def test_mellinger_uses_the_feed_forward_and_tracks_better(tmp_path) -> None:  #
 def test_calibrate_board_fits_carried_corners(tmp_path) -> None:  # noqa: ANN001
     import math
 
-    from magnasketch.config import load_config
+    from magnasketch.config import load_config, override
     from magnasketch.flight.board import BoardPose
-    from magnasketch.flight.calibrate import calibrate_board
+    from magnasketch.flight.calibrate import calibrate_board, calibration_points
 
-    cfg = load_config()
+    cfg = override(load_config(), {"flight": {"board_grid": 2}})  # the four corners
     true = BoardPose((0.4, -0.2, 0.15), math.radians(20))
     w, h = cfg.board.width_m / 2, cfg.board.height_m / 2
     corners = iter(true.pos_to_world(np.array([[-w, -h, 0], [w, -h, 0], [w, h, 0], [-w, h, 0]])))
+    assert len(calibration_points(cfg)[0]) == 4
     v = KinematicStandIn(cfg, noise="none")
     v.advance = lambda dt: setattr(v, "t", v.t + dt)  # held by hand: no dynamics
     backend = SimBackend(v)
@@ -214,6 +215,40 @@ def test_calibrate_board_fits_carried_corners(tmp_path) -> None:  # noqa: ANN001
     assert res < 1e-6 and pose.yaw_rad == pytest.approx(true.yaw_rad, abs=1e-6)
     cfg2 = load_config(toml_path=out)  # the written file is a valid --config
     np.testing.assert_allclose(cfg2.flight.board_origin_m, true.origin_m, atol=1e-4)
+    assert not any(cfg2.flight.board_map_x_m)  # corners: pose only, no map
+
+
+def test_calibrate_board_on_a_grid_writes_a_map(tmp_path) -> None:  # noqa: ANN001
+    import math
+
+    from magnasketch.config import load_config
+    from magnasketch.flight.board import BoardPose
+    from magnasketch.flight.calibrate import calibrate_board, calibration_points
+
+    cfg = load_config()  # default: a 3 x 3 grid
+    nominal, names = calibration_points(cfg)
+    assert len(names) == 9 and "mm right" in names[4]
+    true = BoardPose((0.4, -0.2, 0.15), math.radians(20))
+    pts = np.column_stack([nominal, np.zeros(len(nominal))])
+    bowl = np.column_stack([np.zeros(len(pts)), np.zeros(len(pts)), 0.05 * pts[:, 0] ** 2])
+    seen = iter(true.pos_to_world(pts) + bowl)  # the positioning system reads a bowl in z
+    v = KinematicStandIn(cfg, noise="none")
+    v.advance = lambda dt: setattr(v, "t", v.t + dt)
+    backend = SimBackend(v)
+
+    def carry(*a, **k) -> None:  # noqa: ANN002, ANN003
+        v.pos = next(seen).copy()
+
+    out = tmp_path / "board.toml"
+    said: list[str] = []
+    pose, res = calibrate_board("sim://", cfg, out, samples_s=0.2, prompt=carry,
+                                echo=said.append, backend=backend)  # fmt: skip
+    assert res < 1e-6 and any("error map" in s for s in said)
+    back = BoardPose.from_config(load_config(toml_path=out).flight)
+    edge = np.array([cfg.board.width_m / 2, 0.0, 0.0])
+    assert back.pos_to_world(edge)[2] - true.pos_to_world(edge)[2] == pytest.approx(
+        0.05 * edge[0] ** 2, abs=2e-5
+    )
 
 
 def test_abort_during_take_off_lands_without_drawing(tmp_path) -> None:  # noqa: ANN001

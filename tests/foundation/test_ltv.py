@@ -8,7 +8,7 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from magnasketch.config import load_config
+from magnasketch.config import load_config, override
 from magnasketch.drawing import Drawing
 from magnasketch.model import params as P
 from magnasketch.model.dynamics import contact_batch
@@ -34,7 +34,7 @@ def _window(cfg, ref, N):
 
 @pytest.mark.parametrize("offset", [0.0, 1.0])
 def test_ltv_qp_is_exact_with_and_without_active_bounds(offset: float) -> None:
-    cfg = load_config()
+    cfg = override(load_config(), {"planning": {"speed_mps": 0.1, "smoothing_s": 0.0}})
     ref = _circle_reference(cfg)
     N = 15
     mpc, p, X, U, A, B, d = _window(cfg, ref, N)

@@ -54,7 +54,7 @@ def test_paper_waypoints_kept_unchanged_or_retimed(tmp_path: Path, paper_dir: Pa
     assert run(str(src), "-o", str(paper_out), "--format", "paper").returncode == 0
     assert np.allclose(np.loadtxt(paper_out, delimiter=",", skiprows=1), original)
     retimed = tmp_path / "retimed.csv"
-    r = run(str(src), "-o", str(retimed), "--retime", "--no-board-check")
+    r = run(str(src), "-o", str(retimed), "--retime", "--no-board-check", "--smooth", "0")
     assert r.returncode == 0, r.stderr
     ref = read_reference(retimed)
     drawing = Drawing(strokes=(original[:, :2],))
@@ -151,7 +151,7 @@ def test_plan_reads_strokes_svg_in_its_order(tmp_path: Path) -> None:
     drawing = sample_drawing()
     svg, out = tmp_path / "strokes.svg", tmp_path / "ref.csv"
     write_strokes_svg(drawing, svg)
-    r = run(str(svg), "-o", str(out))
+    r = run(str(svg), "-o", str(out), "--smooth", "0")
     assert r.returncode == 0, r.stderr
     ref = read_reference(out)
     # strokes.svg stores rounded board millimetres: compare with the strokes as read back

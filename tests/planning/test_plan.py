@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from magnasketch.config import load_config
+from magnasketch.config import load_config, override
 from magnasketch.drawing import Drawing
 from magnasketch.planning import plan, plan_reference
 from magnasketch.planning.segments import HOLD, LIFT, LOWER, TRANSIT
@@ -15,7 +15,7 @@ from magnasketch.reference import read_reference, write_reference
 
 from .helpers import sample_drawing, strokes_in_order
 
-CFG = load_config()
+CFG = override(load_config(), {"planning": {"smoothing_s": 0.0}})  # the raw profile
 P = CFG.planning
 
 
@@ -155,6 +155,23 @@ def test_smoothing_bounds_jerk_and_keeps_limits() -> None:
     assert np.abs(fd_v - 0.5 * (ref.vel[1:] + ref.vel[:-1])).max() < P.accel_mps2 * ref.dt
     assert np.abs(ref.pos - sharp.reference.pos).max() < 0.002  # corners cut by < 2 mm
     assert smooth.summary.duration_s == pytest.approx(sharp.summary.duration_s)
+
+
+def test_default_plan_is_smoothed_and_stays_on_the_strokes() -> None:
+    d = sample_drawing()
+    default = plan(d, load_config()).reference  # the default smooths over 0.2 s
+    raw = plan(d, CFG).reference
+    jerk = np.linalg.norm(np.diff(default.acc, axis=0), axis=1) / default.dt
+    raw_jerk = np.linalg.norm(np.diff(raw.acc, axis=0), axis=1) / raw.dt
+    assert jerk.max() < 0.2 * raw_jerk.max()
+    from scipy.spatial import cKDTree
+
+    from magnasketch.results.metrics import _densify
+
+    down = default.pos[default.pen > 0.5, :2]
+    pts = np.vstack([_densify(np.asarray(s, float), 0.0002)[0] for s in d.strokes])
+    assert cKDTree(pts).query(down)[0].max() < 0.0015  # corners rounded by less than 1.5 mm
+    assert cKDTree(down).query(pts)[0].max() < 0.0015  # and every stroke point is drawn
 
 
 def test_noise_points_do_not_stall_a_stroke() -> None:

@@ -6,14 +6,14 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from magnasketch.config import load_config
+from magnasketch.config import load_config, override
 from magnasketch.drawing import Drawing
 from magnasketch.planning import plan
 from magnasketch.planning.segments import HOLD, TRANSIT
 
 from .helpers import strokes_in_order
 
-CFG = load_config()
+CFG = override(load_config(), {"planning": {"smoothing_s": 0.0}})  # the raw profile
 P = CFG.planning
 point = st.tuples(st.floats(-0.19, 0.19), st.floats(-0.14, 0.14))
 stroke = st.lists(point, min_size=1, max_size=8).map(lambda s: np.array(s, dtype=float))

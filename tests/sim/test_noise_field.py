@@ -1,4 +1,4 @@
-"""The positioning error field and the board calibration that cancels its affine part."""
+"""The positioning error field and the simulated board calibration that takes most of it out."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from magnasketch.config import load_config
-from magnasketch.sim.sensors import DistortionField
+from magnasketch.sim.sensors import DistortionField, simulated_calibration
 from magnasketch.sim.vehicle import VirtualCrazyflie
 
 
@@ -16,28 +16,37 @@ def _board_points() -> np.ndarray:
     return np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
 
 
-def test_field_is_cm_scale_but_calibration_leaves_sub_mm_over_the_board() -> None:
-    raw, cal = [], []
-    for seed in range(10):
-        raw.append(
-            np.abs(
-                DistortionField(np.random.default_rng(seed), 0.01, 2.0, (0.4, 0.3), False)(
-                    _board_points()
-                )
-            ).mean()
-        )
-        cal.append(
-            np.abs(
-                DistortionField(np.random.default_rng(seed), 0.01, 2.0, (0.4, 0.3), True)(
-                    _board_points()
-                )
-            ).mean()
-        )
+def _left_after(grid: int, seed: int) -> float:
+    """Mean |estimate - truth| over the board after a simulated calibration (no drift, jitter)."""
+    sim = dataclasses.replace(load_config().sim, lighthouse_bias_m=0.0, lighthouse_jitter_m=0.0)
+    f = DistortionField(np.random.default_rng(seed), 0.01, 2.0)
+    pose = simulated_calibration(f, sim, np.random.default_rng(seed), (0.4, 0.3), grid)
+    p = _board_points()
+    return float(np.abs(pose.pos_to_board(p + f(p)) - p).mean())
+
+
+def test_field_is_cm_scale_and_a_grid_calibration_takes_out_most_of_it() -> None:
+    raw = [np.abs(DistortionField(np.random.default_rng(s), 0.01, 2.0)(_board_points())).mean()
+           for s in range(10)]  # fmt: skip
+    corners = [_left_after(2, s) for s in range(10)]
+    grid = [_left_after(3, s) for s in range(10)]
     assert 0.004 < np.mean(raw) < 0.02  # about a centimetre of absolute error, as Lighthouse
-    assert np.mean(cal) < 0.15 * np.mean(raw)  # what remains inside a calibrated board frame
-    f = DistortionField(np.random.default_rng(0), 0.01, 2.0, (0.4, 0.3), True)
+    assert np.mean(corners) < 0.5 * np.mean(raw)  # the pose takes out the offset and the yaw
+    assert np.mean(grid) < 0.3 * np.mean(corners)  # the 3 x 3 map takes out the tilt and the bowl
+    f = DistortionField(np.random.default_rng(0), 0.01, 2.0)
     p = _board_points()
     assert np.abs(f(p[3]) - f(p)[3]).max() < 1e-15  # one point and many agree
+
+
+def test_the_estimate_is_in_the_calibrated_board_frame() -> None:
+    cf = VirtualCrazyflie(load_config(), noise="lighthouse", seed=3)
+    est = cf.estimator
+    assert est.board.map_m  # a 3 x 3 grid (the default) fits a map
+    p = _board_points()
+    raw = p + est.field(p)
+    left = np.linalg.norm(est.board.pos_to_board(raw) - p, axis=1)
+    assert left.mean() < 0.3 * np.linalg.norm(raw - p, axis=1).mean()
+    assert left.max() < 0.003  # drift at calibration time and what the map cannot follow
 
 
 def test_thrust_base_parameter_changes_the_pid_hover_feed_forward() -> None:

@@ -30,7 +30,9 @@ def plan_cmd(
     ),
     dt: float | None = typer.Option(None, "--dt", help="Sample period (s), 0.001..0.1."),
     smooth: float | None = typer.Option(
-        None, "--smooth", help="Moving-average window (s) that bounds jerk; 0 = off (default)."
+        None,
+        "--smooth",
+        help="Moving-average window (s) that bounds jerk; 0 = off (default: planning.smoothing_s, 0.2).",
     ),
     plot: Path | None = _PlotOpt,
     fmt: str = typer.Option(

@@ -100,6 +100,7 @@ def _paper() -> Config:
         model=model,
         mpc=MPCConfig(horizon=75, linearization="hover", affine_correction=False, substeps=1),
         board=BoardConfig(width_m=0.50, height_m=0.35),  # the paper's shapes at full size
+        planning=PlanningConfig(speed_mps=0.1, smoothing_s=0.0),  # its timing: no smoothing
     )
 
 
@@ -237,6 +238,11 @@ def _validate(cfg: Config, source: str) -> None:
         raise UserError(f"{source}: mpc.substeps must be between 1 and 50")
     if cfg.mpc.linearization not in ("reference", "hover"):
         raise UserError(f"{source}: mpc.linearization must be 'reference' or 'hover'")
+    if not 2 <= cfg.flight.board_grid <= 7:
+        raise UserError(
+            f"{source}: flight.board_grid must be between 2 (corners) and 7, "
+            f"got {cfg.flight.board_grid}"
+        )
     if cfg.flight.setpoints not in ("compensated", "trajectory"):
         raise UserError(f"{source}: flight.setpoints must be 'compensated' or 'trajectory'")
     if cfg.flight.controller not in ("pid", "mellinger"):

@@ -22,6 +22,20 @@ class FlightConfig:
         (0.0, 0.0, 0.0), "m", "board centre in the positioning frame (z = drawing surface)"
     )
     board_yaw_rad: float = fld(0.0, "rad", "board x axis yaw in the positioning frame")
+    board_grid: int = fld(
+        3,
+        "",
+        "points per side that calibrate-board measures: 2 = the four corners (pose only), "
+        "3+ = an n x n grid that also maps the positioning error over the board",
+    )
+    board_map_x_m: tuple[float, ...] = fld(
+        (0.0,) * 6,
+        "m",
+        "correction map (calibrate-board): x offset where the positioning system reads a board "
+        "point, coefficients of 1, x, y, x^2, xy, y^2 (board xy in m); zeros = none",
+    )
+    board_map_y_m: tuple[float, ...] = fld((0.0,) * 6, "m", "correction map: y offset (as x)")
+    board_map_z_m: tuple[float, ...] = fld((0.0,) * 6, "m", "correction map: z offset (as x)")
     volume_min_m: tuple[float, float, float] = fld((-1.0, -1.0, -0.05), "m", "flight volume min")
     volume_max_m: tuple[float, float, float] = fld((1.0, 1.0, 1.0), "m", "flight volume max")
     max_speed_mps: float = fld(1.0, "m/s", "refuse trajectories faster than this")

@@ -18,7 +18,9 @@ class PlanningConfig:
         "speed profile: 'trapezoid' (acceleration-limited, junction-deviation corners), "
         "'finite-difference' or 'inverse-curvature' (the paper's)",
     )
-    speed_mps: float = fld(0.1, "m/s", "maximum drawing speed")
+    speed_mps: float = fld(
+        0.15, "m/s", "maximum drawing speed (0.15: the paper's 10 s figure-8 takes 9.8 s)"
+    )
     accel_mps2: float = fld(
         0.5, "m/s^2", "maximum acceleration magnitude (0.5 m/s^2 tilts the drone ~2.9 deg)"
     )
@@ -35,10 +37,11 @@ class PlanningConfig:
         0.0001, "m", "stroke points closer than this to the previous one are dropped (noise)"
     )
     smoothing_s: float = fld(
-        0.0,
+        0.2,
         "s",
         "moving-average window over the sampled reference (0 = off): bounds jerk by "
-        "2*accel/window and keeps the speed and acceleration limits",
+        "2*accel/window and keeps the speed and acceleration limits; the stylus hangs below the "
+        "drone, so a jump in acceleration (tilt) would make its tip jump",
     )
     grid_step_m: float = fld(0.0005, "m", "arc-length step of the speed-profile grid")
     transit_speed_mps: float = fld(0.15, "m/s", "pen-up travel speed at lift height")

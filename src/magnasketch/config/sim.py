@@ -99,8 +99,9 @@ class SimConfig:
     board_calibrated: bool = fld(
         True,
         "",
-        "the board pose was measured with the same positioning system (calibrate-board): the "
-        "field's affine part over the board cancels, only its curvature remains",
+        "the board was measured with the same positioning system (calibrate-board on "
+        "flight.board_grid points per side): the simulated drone flies with the pose and error "
+        "map such a calibration fits, so only what it cannot see remains",
     )
     lighthouse_bias_m: float = fld(0.0005, "m", "slow drift of the estimate over time, SD per axis")
     lighthouse_bias_tau_s: float = fld(30.0, "s", "correlation time of the drift")

@@ -3,7 +3,9 @@
 Board frame: origin at the board centre, x right, y up (on the board), z up, z = 0 where the stylus
 just touches the drawing surface for a level drone. World frame: the positioning system's
 (Lighthouse / motion capture), z up. The board is horizontal; its pose is the world position of its
-origin and the yaw of its x axis about world z.
+origin and the yaw of its x axis about world z, plus an optional correction map (measured by
+``calibrate-board`` on a grid, see :mod:`magnasketch.boardfit`): where the positioning system reads a
+board point, as an offset from the rigid pose.
 """
 
 from __future__ import annotations
@@ -13,21 +15,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from magnasketch.boardfit import fit_board, quad_basis
 from magnasketch.config import FlightConfig
 from magnasketch.errors import UserError
 
 
 @dataclass(frozen=True)
 class BoardPose:
-    """origin_m: board origin in the world frame (m); yaw_rad: board x axis yaw in the world."""
+    """origin_m: board origin in the world frame (m); yaw_rad: board x axis yaw in the world;
+    map_m: () or the correction map's coefficients (3 axes x 6, m; world-frame offset as a
+    function of board xy)."""
 
     origin_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     yaw_rad: float = 0.0
+    map_m: tuple[tuple[float, ...], ...] = ()
 
     @classmethod
     def from_config(cls, fc: FlightConfig) -> BoardPose:
         """The pose in the flight configuration."""
-        return cls(tuple(float(v) for v in fc.board_origin_m), float(fc.board_yaw_rad))  # type: ignore[arg-type]
+        rows = (fc.board_map_x_m, fc.board_map_y_m, fc.board_map_z_m)
+        mp = tuple(tuple(float(v) for v in r) for r in rows) if any(any(r) for r in rows) else ()
+        origin = tuple(float(v) for v in fc.board_origin_m)
+        return cls(origin, float(fc.board_yaw_rad), mp)  # type: ignore[arg-type]
+
+    def map_offset(self, p_board: np.ndarray) -> np.ndarray:
+        """The correction map's world-frame offset (..., 3) at board-frame points (m)."""
+        p = np.asarray(p_board, float)
+        if not self.map_m:
+            return np.zeros_like(p)
+        return quad_basis(p[..., 0:2]) @ np.asarray(self.map_m).T
 
     @property
     def _rot(self) -> np.ndarray:
@@ -36,11 +52,16 @@ class BoardPose:
 
     def pos_to_world(self, p: np.ndarray) -> np.ndarray:
         """Board-frame positions (..., 3) in m to world-frame positions."""
-        return np.asarray(p, float) @ self._rot.T + np.asarray(self.origin_m)
+        p = np.asarray(p, float)
+        return p @ self._rot.T + np.asarray(self.origin_m) + self.map_offset(p)
 
     def pos_to_board(self, p: np.ndarray) -> np.ndarray:
         """World-frame positions (..., 3) in m to board-frame positions."""
-        return (np.asarray(p, float) - np.asarray(self.origin_m)) @ self._rot
+        rel = np.asarray(p, float) - np.asarray(self.origin_m)
+        b = rel @ self._rot
+        for _ in range(3 if self.map_m else 0):  # the map is mm over a board: converges at once
+            b = (rel - self.map_offset(b)) @ self._rot
+        return b
 
     def vec_to_world(self, v: np.ndarray) -> np.ndarray:
         """Rotate free vectors (velocity, acceleration) from the board to the world frame."""
@@ -91,31 +112,24 @@ def parse_board(text: str) -> BoardPose:
 
 
 def fit_board_pose(
-    corners_world: np.ndarray, width_m: float, height_m: float
+    points_world: np.ndarray, width_m: float, height_m: float, nominal_xy: np.ndarray | None = None
 ) -> tuple[BoardPose, float]:
-    """Board pose from its four corners measured in the world frame, and the fit residual (m).
+    """Board pose from points measured on it in the world frame, and the fit residual (m).
 
-    Corners in the order bottom-left, bottom-right, top-right, top-left (board x right, y up), each
-    the position estimate with the stylus tip on that corner and the drone level. The pose is the
-    least-squares rigid fit (yaw about z and a translation) of the nominal corners of a
-    ``width_m`` x ``height_m`` board; z is the mean corner height.
+    Without ``nominal_xy`` the points are its four corners in the order bottom-left,
+    bottom-right, top-right, top-left (board x right, y up) of a ``width_m`` x ``height_m``
+    board; with it, ``points_world[i]`` was measured at board point ``nominal_xy[i]`` (e.g. a grid
+    from :func:`magnasketch.boardfit.grid_points`). Each is the position estimate with the stylus tip
+    on that point and the drone level. Rigid fit (yaw about z and a translation, z the mean
+    height); from nine points on, also the correction map. The residual is what the pose (and map)
+    leaves unexplained (RMS).
     """
-    c = np.asarray(corners_world, float)
-    if c.shape != (4, 3) or not np.all(np.isfinite(c)):
-        raise UserError("calibration needs four finite corner positions (x, y, z)")
-    w, h = width_m / 2, height_m / 2
-    nominal = np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
-    spread = np.linalg.norm(c[:, :2] - c[:, :2].mean(0), axis=1)
-    if spread.min() < 0.25 * min(width_m, height_m):
-        raise UserError(
-            "the measured corners are too close together: place the stylus on each corner of "
-            "the board in turn (bottom-left, bottom-right, top-right, top-left)"
-        )
-    a = nominal - nominal.mean(0)
-    b = c[:, :2] - c[:, :2].mean(0)
-    m = a.T @ b
-    yaw = math.atan2(m[0, 1] - m[1, 0], m[0, 0] + m[1, 1])
-    pose = BoardPose((*c[:, :2].mean(0).tolist(), float(c[:, 2].mean())), yaw)
-    pred = pose.pos_to_world(np.column_stack([nominal, np.zeros(4)]))
-    residual = float(np.sqrt(np.mean(np.sum((pred - c) ** 2, axis=1))))
-    return pose, residual
+    c = np.asarray(points_world, float)
+    if nominal_xy is None:
+        if c.shape != (4, 3) or not np.all(np.isfinite(c)):
+            raise UserError("calibration needs four finite corner positions (x, y, z)")
+        w, h = width_m / 2, height_m / 2
+        nominal_xy = np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
+    origin, yaw, mp, rigid_rms, rms = fit_board(nominal_xy, c)
+    maps = () if mp is None else tuple(tuple(float(v) for v in row) for row in mp)
+    return BoardPose(origin, yaw, maps), rms

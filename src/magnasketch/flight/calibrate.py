@@ -1,9 +1,12 @@
-"""``calibrate-board``: carry the drone to the board's corners and fit the board pose.
+"""``calibrate-board``: carry the drone over the board and fit its pose (and an error map).
 
-The drone is held level with its stylus tip on each corner in turn (bottom-left, bottom-right,
-top-right, top-left); its position estimate there is averaged. Because the state position is
-offset so that z = 0 means "stylus touching" for a level drone, these estimates give the board
-pose directly. The result is a TOML file usable with ``--config``.
+The drone is held level with its stylus tip on each board point in turn: an n x n grid
+(``flight.board_grid``; 2 = the four corners bottom-left, bottom-right, top-right, top-left);
+its position estimate there is averaged. Because the state position is offset so that z = 0 means
+"stylus touching" for a level drone, these estimates give the board pose directly; from a 3 x 3 grid
+on they also give a map of the positioning system's error over the board
+(:mod:`magnasketch.boardfit`), which flights then correct. The result is a TOML file usable with
+``--config``.
 """
 
 from __future__ import annotations
@@ -14,12 +17,29 @@ from pathlib import Path
 
 import numpy as np
 
+from magnasketch.boardfit import grid_points
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.fileio import atomic_write_text
 from magnasketch.flight.board import BoardPose, fit_board_pose
 
 CORNERS = ("bottom-left", "bottom-right", "top-right", "top-left")
+
+
+def calibration_points(cfg: Config) -> tuple[np.ndarray, list[str]]:
+    """Board-frame xy (N, 2) to measure, and what to call each one when prompting."""
+    n, w, h = cfg.flight.board_grid, cfg.board.width_m, cfg.board.height_m
+    if n == 2:
+        return np.array([[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2], [-w / 2, h / 2]]), [
+            f"{c} corner" for c in CORNERS
+        ]
+    pts = grid_points(w, h, n)
+    names = [
+        f"point {i + 1}/{len(pts)}, {x * 1e3:+.0f} mm right and {y * 1e3:+.0f} mm up from the "
+        "board centre"
+        for i, (x, y) in enumerate(pts)
+    ]
+    return pts, names
 
 
 def average_position(backend, seconds: float) -> np.ndarray:  # noqa: ANN001
@@ -37,14 +57,17 @@ def average_position(backend, seconds: float) -> np.ndarray:  # noqa: ANN001
 
 
 def board_toml(pose: BoardPose, residual_m: float) -> str:
-    """The ``[flight]`` settings for a measured pose."""
+    """The ``[flight]`` settings for a measured pose (and map)."""
     o = pose.origin_m
-    return (
-        f"# measured by magnasketch calibrate-board; corner fit residual {residual_m * 1000:.1f} mm\n"
+    text = (
+        f"# measured by magnasketch calibrate-board; fit residual {residual_m * 1000:.1f} mm\n"
         "[flight]\n"
-        f"board_origin_m = [{o[0]:.4f}, {o[1]:.4f}, {o[2]:.4f}]\n"
-        f"board_yaw_rad = {pose.yaw_rad:.5f}\n"
+        f"board_origin_m = [{o[0]:.5f}, {o[1]:.5f}, {o[2]:.5f}]\n"
+        f"board_yaw_rad = {pose.yaw_rad:.6f}\n"
     )
+    for axis, row in zip("xyz", pose.map_m, strict=False):
+        text += f"board_map_{axis}_m = [{', '.join(f'{v:.6g}' for v in row)}]\n"
+    return text
 
 
 def calibrate_board(
@@ -61,23 +84,31 @@ def calibrate_board(
     from magnasketch.flight.crazyflie import CflibBackend
 
     b = backend or CflibBackend(uri, cfg, BoardPose())
+    nominal, names = calibration_points(cfg)
     b.connect()
     try:
-        corners = []
-        for name in CORNERS:
-            prompt(f"hold the drone level with the stylus on the {name} corner, then press Enter",
+        measured = []
+        for name in names:
+            prompt(f"hold the drone level with the stylus on the {name}, then press Enter",
                    default="", show_default=False)  # fmt: skip
             p = average_position(b, samples_s)
-            echo(f"  {name}: ({p[0]:+.4f}, {p[1]:+.4f}, {p[2]:+.4f}) m")
-            corners.append(p)
+            echo(f"  ({p[0]:+.4f}, {p[1]:+.4f}, {p[2]:+.4f}) m")
+            measured.append(p)
     finally:
         b.close()
-    pose, res = fit_board_pose(np.array(corners), cfg.board.width_m, cfg.board.height_m)
+    pose, res = fit_board_pose(
+        np.array(measured), cfg.board.width_m, cfg.board.height_m, nominal_xy=nominal
+    )
     atomic_write_text(out, board_toml(pose, res))
     echo(
         f"board centre ({pose.origin_m[0]:+.4f}, {pose.origin_m[1]:+.4f}, {pose.origin_m[2]:+.4f})"
         f" m, yaw {math.degrees(pose.yaw_rad):.2f} deg, residual {res * 1000:.1f} mm -> {out}"
     )
+    if pose.map_m:
+        corr = np.linalg.norm(
+            pose.map_offset(np.column_stack([nominal, np.zeros(len(nominal))])), axis=1
+        )
+        echo(f"error map: corrects up to {corr.max() * 1000:.1f} mm over the board")
     if res > 0.01:
-        echo("warning: residual above 1 cm: check board.width_m / height_m and the corner order")
+        echo("warning: residual above 1 cm: check board.width_m / height_m and the point order")
     return pose, res

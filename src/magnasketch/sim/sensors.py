@@ -1,10 +1,12 @@
 """The onboard state estimate as the controller sees it: Lighthouse + Kalman, simplified.
 
 Position = truth + a position-dependent error field (the positioning system's room-scale distortion,
-SD ``lighthouse_field_m``, wavelength ``lighthouse_field_scale_m``; with ``board_calibrated`` its
-affine part over the board is removed, because the board's pose was measured with the same system)
-+ a slow drift (first-order Gauss-Markov, SD ``lighthouse_bias_m``, correlation time
-``lighthouse_bias_tau_s``) + white jitter (SD ``lighthouse_jitter_m`` per axis).
+SD ``lighthouse_field_m``, wavelength ``lighthouse_field_scale_m``) + a slow drift (first-order
+Gauss-Markov, SD ``lighthouse_bias_m``, correlation time ``lighthouse_bias_tau_s``) + white jitter
+(SD ``lighthouse_jitter_m`` per axis), then mapped into the board frame by the board pose a
+simulated ``calibrate-board`` measured in that same field (``board_calibrated``; an n x n grid,
+``flight.board_grid``, each point averaged over 1 s, the drift then independent of the flight's):
+what a calibration cannot see, the drone draws with.
 Velocity = truth + white noise. Attitude and gyro come from the IMU: truth (+ gyro noise, drawn by
 the vehicle). With ``noise = "none"`` the estimate is the truth. Board frame, m, m/s.
 """
@@ -16,8 +18,10 @@ from collections import deque
 
 import numpy as np
 
+from magnasketch.boardfit import grid_points
 from magnasketch.config.sim import SimConfig
 from magnasketch.errors import UserError
+from magnasketch.flight.board import BoardPose, fit_board_pose
 
 NOISE_MODELS = ("lighthouse", "none")
 
@@ -26,31 +30,41 @@ class DistortionField:
     """A smooth random vector field (sum of plane waves) over the board frame, m -> m."""
 
     def __init__(
-        self, rng: np.random.Generator, sd_m: float, scale_m: float, board_wh_m: tuple[float, float],
-        calibrated: bool, waves: int = 8,
-    ) -> None:  # fmt: skip
+        self, rng: np.random.Generator, sd_m: float, scale_m: float, waves: int = 8
+    ) -> None:
         d = rng.normal(size=(3, waves, 3))
         d /= np.linalg.norm(d, axis=2, keepdims=True)
         self.k = d * (2 * math.pi / scale_m) * rng.uniform(0.6, 1.4, size=(3, waves, 1))
         self.phase = rng.uniform(0, 2 * math.pi, size=(3, waves))
         self.amp = sd_m * math.sqrt(2.0 / waves)
-        self.affine = np.zeros((3, 4))
-        if calibrated and sd_m > 0:  # what a board pose measured in this field absorbs
-            w, h = board_wh_m
-            gx, gy = np.meshgrid(np.linspace(-w / 2, w / 2, 9), np.linspace(-h / 2, h / 2, 7))
-            pts = np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
-            M = np.column_stack([pts, np.ones(len(pts))])
-            self.affine = np.linalg.lstsq(M, self._raw(pts), rcond=None)[0].T
-
-    def _raw(self, p: np.ndarray) -> np.ndarray:
-        arg = np.einsum("awj,nj->naw", self.k, p) + self.phase
-        return self.amp * np.sin(arg).sum(axis=2)
 
     def __call__(self, p: np.ndarray) -> np.ndarray:
         """The error (3,) or (N, 3) at board-frame position(s) p."""
-        pts = np.atleast_2d(p)
-        out = self._raw(pts) - np.column_stack([pts, np.ones(len(pts))]) @ self.affine.T
+        pts = np.atleast_2d(np.asarray(p, float))
+        arg = np.einsum("awj,nj->naw", self.k, pts) + self.phase
+        out = self.amp * np.sin(arg).sum(axis=2)
         return out[0] if np.ndim(p) == 1 else out
+
+
+CALIBRATION_SAMPLES = 100
+"""Estimates averaged per calibration point (1 s at 100 Hz, calibrate-board's default)."""
+
+
+def simulated_calibration(
+    field: DistortionField, cfg: SimConfig, rng: np.random.Generator,
+    board_wh_m: tuple[float, float], grid: int,
+) -> BoardPose:  # fmt: skip
+    """The board pose (and map) ``calibrate-board`` would measure in this positioning error."""
+    w, h = board_wh_m
+    if grid == 2:
+        nominal = np.array([[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2], [-w / 2, h / 2]])
+    else:
+        nominal = grid_points(w, h, grid)
+    pts = np.column_stack([nominal, np.zeros(len(nominal))])
+    drift = rng.normal(0.0, cfg.lighthouse_bias_m, 3) if cfg.lighthouse_bias_m > 0 else np.zeros(3)
+    jitter = rng.normal(0.0, cfg.lighthouse_jitter_m / math.sqrt(CALIBRATION_SAMPLES), pts.shape)
+    pose, _ = fit_board_pose(pts + field(pts) + drift + jitter, w, h, nominal_xy=nominal)
+    return pose
 
 
 class LighthouseEstimator:
@@ -58,7 +72,7 @@ class LighthouseEstimator:
 
     def __init__(
         self, cfg: SimConfig, noise: str, rng: np.random.Generator, dt: float,
-        board_wh_m: tuple[float, float] = (0.40, 0.30),
+        board_wh_m: tuple[float, float] = (0.40, 0.30), board_grid: int = 3,
     ) -> None:  # fmt: skip
         if noise not in NOISE_MODELS:
             raise UserError(
@@ -74,9 +88,13 @@ class LighthouseEstimator:
             else np.zeros(3)
         )
         self.field = DistortionField(
-            rng, cfg.lighthouse_field_m if self.on else 0.0, cfg.lighthouse_field_scale_m,
-            board_wh_m, cfg.board_calibrated,
-        )  # fmt: skip
+            rng, cfg.lighthouse_field_m if self.on else 0.0, cfg.lighthouse_field_scale_m
+        )
+        self.board = (
+            simulated_calibration(self.field, cfg, rng, board_wh_m, board_grid)
+            if self.on and cfg.board_calibrated
+            else BoardPose()
+        )
         self._phi = (
             math.exp(-dt / cfg.lighthouse_bias_tau_s) if cfg.lighthouse_bias_tau_s > 0 else 0.0
         )
@@ -111,7 +129,8 @@ class LighthouseEstimator:
                 0.0, c.lighthouse_bias_m, 3
             )
             pos = pos + self.field(pos) + self.bias + self.rng.normal(0.0, c.lighthouse_jitter_m, 3)
-            vel = vel + self.rng.normal(0.0, c.velocity_noise_mps, 3)
+            pos = self.board.pos_to_board(pos)
+            vel = self.board.vec_to_board(vel + self.rng.normal(0.0, c.velocity_noise_mps, 3))
         self._hist.append((pos, vel))
         self.pos, self.vel = self._hist[0]
         return self.pos, self.vel

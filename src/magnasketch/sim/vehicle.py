@@ -112,8 +112,9 @@ class VirtualCrazyflie(Telemetry):
         self.controller = controller
         self.commander = Commander()
         self.estimator = LighthouseEstimator(
-            sc, noise, self.rng, 1.0 / FRAME_HZ, (cfg.board.width_m, cfg.board.height_m)
-        )
+            sc, noise, self.rng, 1.0 / FRAME_HZ, (cfg.board.width_m, cfg.board.height_m),
+            cfg.flight.board_grid,
+        )  # fmt: skip
         self.poscon = PositionController(sc, FRAME_HZ)
         self.att_g = attitude_gains(sc)
         self.att_s = np.zeros(N_ATT_STATE)

@@ -1,0 +1,82 @@
+"""The board's pose, and a map of the positioning error over it, fitted to points measured on it.
+
+``calibrate-board`` measures the stylus tip on an n x n grid of known board points (the corners for
+n = 2). The fit is a rigid pose (yaw about z and a translation, z the mean height) plus, from n >= 3,
+a quadratic correction map: the measured-minus-rigid residual per axis as ``c . [1, x, y, x^2, xy,
+y^2]`` of the board-frame point (m). A positioning system's error varies smoothly over a room (base
+station geometry), so over a board it is mostly a constant, a tilt and a bowl: the map takes them out
+and the drone draws where the board is, not where the estimate says. The simulator fits the same way
+(its board calibration), so a simulated flight sees what is left after a real calibration.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from magnasketch.errors import UserError
+
+MAP_TERMS = 6
+"""Coefficients per axis of the quadratic correction map: 1, x, y, x^2, xy, y^2 (board xy, m)."""
+
+
+def quad_basis(xy: np.ndarray) -> np.ndarray:
+    """The map's basis (..., 6) at board-frame points ``xy`` (..., 2) in m."""
+    xy = np.asarray(xy, float)
+    x, y = xy[..., 0], xy[..., 1]
+    return np.stack([np.ones_like(x), x, y, x * x, x * y, y * y], axis=-1)
+
+
+def grid_points(width_m: float, height_m: float, n: int) -> np.ndarray:
+    """Board-frame xy (n*n, 2) of an n x n grid spanning the board, rows from the bottom, each row
+    left to right then right to left (a path a person carrying the drone can follow)."""
+    xs = np.linspace(-width_m / 2, width_m / 2, n)
+    ys = np.linspace(-height_m / 2, height_m / 2, n)
+    pts = []
+    for r, y in enumerate(ys):
+        row = xs if r % 2 == 0 else xs[::-1]
+        pts.extend((x, y) for x in row)
+    return np.array(pts)
+
+
+def fit_board(
+    nominal_xy: np.ndarray, measured: np.ndarray, with_map: bool | None = None
+) -> tuple[tuple[float, float, float], float, np.ndarray | None, float, float]:
+    """Fit (origin (m), yaw (rad), map (3, 6) or None, rigid rms (m), rms after the map (m)).
+
+    ``nominal_xy`` (N, 2): the board points (board frame); ``measured`` (N, 3): the positions
+    estimated there (world frame). ``with_map``: fit the correction map (default: when N >= 9).
+    """
+    a = np.asarray(nominal_xy, float)
+    c = np.asarray(measured, float)
+    if a.ndim != 2 or a.shape[1] != 2 or c.shape != (len(a), 3) or len(a) < 3:
+        raise UserError("calibration needs at least three measured points (x, y, z)")
+    if not np.all(np.isfinite(c)):
+        raise UserError("calibration got a non-finite position: check the positioning system")
+    span = np.ptp(a, axis=0)
+    got = np.ptp(c[:, :2] - c[:, :2].mean(0), axis=0)
+    if np.linalg.norm(got) < 0.25 * np.linalg.norm(span):
+        raise UserError(
+            "the measured points are too close together: place the stylus on each board point "
+            "in turn, as prompted"
+        )
+    a0, c0 = a - a.mean(0), c[:, :2] - c[:, :2].mean(0)
+    m = a0.T @ c0
+    yaw = math.atan2(m[0, 1] - m[1, 0], m[0, 0] + m[1, 1])
+    rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    oxy = c[:, :2].mean(0) - a.mean(0) @ rot.T
+    origin = (float(oxy[0]), float(oxy[1]), float(c[:, 2].mean()))
+    rigid = np.column_stack([a @ rot.T + oxy, np.full(len(a), origin[2])])
+    resid = c - rigid
+    rms = float(np.sqrt(np.mean(np.sum(resid**2, axis=1))))
+    if with_map is None:
+        with_map = len(a) >= 9
+    if not with_map:
+        return origin, yaw, None, rms, rms
+    basis = quad_basis(a)
+    if np.linalg.matrix_rank(basis) < MAP_TERMS:
+        raise UserError("a correction map needs a grid of at least 3 x 3 board points")
+    coef, *_ = np.linalg.lstsq(basis, resid, rcond=None)
+    after = resid - basis @ coef
+    return origin, yaw, coef.T.copy(), rms, float(np.sqrt(np.mean(np.sum(after**2, axis=1))))
