@@ -6,24 +6,36 @@ the simulated and the real mean |estimate - commanded| per axis (cm) and their r
 
     .venv/bin/python benchmarks/calibration.py [--seeds 3] [--preset cf21] [--config my.toml]
 
-Findings (defaults of ``[sim]``; stock CF2 gains, nothing fitted to the error sizes):
-- The temporal error is lag: the PID drops the setpoint's velocity and acceleration, so the
-  drone trails the reference by ~1/Kp_pos + 1/(g Kp_vel) ~ 0.7 s (sim), the same order as the real
-  logs (best-fit lag 0.5-0.7 s).
-- The real low-level streaming loop ran slower than 100 Hz: the real lag measured in *rows* is
-  ~0.73x the simulated one at 100 Hz for figure-8 x and both circle axes (~13.3 ms per row);
-  this script sets ``sim.ll_loop_overhead_s = 0.0033`` for that host (the HL rows match with 0;
-  the default 0 is a host that streams at a true 100 Hz).
-- Stylus friction (mu 0.08 on ~0.03-0.09 N) adds ~30% to the xy error; a stronger magnet or more
-  friction raises x and y together.
-- z: every setpoint-mode change resets the PIDs and thrustBase (36000) is below this heavier
-  drone's hover PWM (~42500 with the CF2.0 motor curve), so the drone sags onto its stylus after
-  the HL -> low-level handover; in contact the soft z loop (~0.6 N/m proportional vs a 20 N/m arm)
-  leaves the Lighthouse bias visible as z error. The sim z errors are 0.5-1x the real ones.
-- Not explained: the real figure-8 y error (0.65x in sim). The real drone lags 15-22 rows more in y
-  than in x on the figure-8 (LL and HL) and shows gain > 1 at the figure's 2nd harmonic (the y
-  motion), i.e. an underdamped response the sim does not have; estimate delay, motor lag, velocity
-  filtering, friction and magnet pull do not reproduce it without breaking the circle.
+Findings (stock CF2 gains; ``PAPER_FLIGHTS`` below sets how the paper's flights differed from the
+defaults, each from its released scripts or the firmware history; nothing fitted to the error sizes):
+- The temporal error is lag: the PID drops the setpoint's velocity and acceleration. Harmonic fit
+  of estimate vs reference (rows 150-1000): real figure-8 x and both circle axes at the 1st
+  harmonic: gain 1.02-1.04, phase -18 to -23 deg per 1000 rows; sim now 0.97-0.98, -19/-20 deg.
+- Firmware: the paper flew Dec 2024 (firmware <= 2024.10); the PID reset on a setpoint-mode change
+  only came with 2026.08 (PR #1645), so the HL -> low-level handover keeps the z integrator and
+  the drone does not sag onto its stylus (``sim.pid_reset_on_mode_change = False``).
+- Sequence: the paper's scripts go_to the start 18 mm above the drawing height at 0.075 m/s and
+  hold the first setpoint *there* for 1.75 s (``pos[2] = initial_z_offset`` is reused for the
+  hold), so every real log starts 13-15 mm above its reference (LL and HL): ``seq_hold_height_m``.
+- Row timing: the paper's loop busy-waits 10 ms per setpoint; the estimate (10 ms log) repeats
+  on only 4-5% of the rows and doubles its step on ~10%. 10 ms rows (``ll_loop_overhead_s = 0``) match the real
+  1st-harmonic phase once the handover sag is gone; the earlier 3.3 ms overhead compensated the
+  extra stylus friction of that sag (mean normal force while drawing ~0.09 N -> ~0.022 N now).
+- Stylus friction scales with the normal force, so the xy errors follow the z behaviour: the old
+  reset + sag added ~30% to the LL xy error.
+- z (0.3-0.7x): the real z error is a slow +13 mm -> -5..-14 mm drift over the drawing (SD 3-10 mm);
+  the sim stays within ~2 mm. Tested, not adopted: posCtlPid.zKi = 2.0 (both paper scripts set
+  zKi to the zKp value by mistake): LL z 0.15-0.44x, HL xy 1.3-1.8x (the sim's take-off wind-up
+  then presses the stylus at ~0.1 N); an uncalibrated board (``board_calibrated = False``, the
+  paper measured its offsets by hand; 3 seeds): z 0.75-1.93x, x 0.91-1.34x, y 0.69-1.03x. So the
+  board's tilt/height in the Lighthouse frame (random here) is the likely z cause; not measured.
+- Not explained: the real figure-8 y error (0.7x in sim). Real y at the figure's 2nd harmonic:
+  gain 1.03-1.06, phase -52/-54 deg per 500 rows; sim 0.95, -35/-36 deg (a linear PID cascade
+  model gives ~-36 deg at 10 ms rows): the real loop is less damped near 2x the figure frequency. The paper's script sends
+  the MPC quaternion scalar-first into cflib's [x, y, z, w] (a yaw setpoint of ~the MPC roll,
+  <= 3 deg): no effect in the sim (< 0.01 in the ratios).
+- Also open: the spatial error (distance to the path) is now 2-3x smaller in the sim than real
+  (LL 3-5 mm vs 8-12 mm); with the sag it was closer (7-14 mm) only through the extra friction.
 """
 
 from __future__ import annotations
@@ -42,7 +54,12 @@ from magnasketch.sim.sequence import fly_hl_baseline, fly_lowlevel
 from magnasketch.trajectory import read_trajectory
 
 PAPER = Path(__file__).resolve().parents[2] / "shared" / "data" / "paper"
-PAPER_HOST_OVERHEAD_S = 0.0033  # the paper's streaming loop: ~13.3 ms per row (see Findings)
+# How the paper's flights differed from this simulator's defaults (see Findings for the sources)
+PAPER_FLIGHTS = {
+    "pid_reset_on_mode_change": False,  # firmware 2024.x: no PID reset at the HL -> LL handover
+    "seq_hold_height_m": 0.018,  # its scripts hold at (and the HL baseline approaches) +18 mm
+    "seq_goto_speed_mps": 0.075,  # its go_to(..., velocity=0.075) to the start
+}
 
 # (name, kind, input file, real log, offset of the log frame from the board frame)
 CASES = [
@@ -90,8 +107,7 @@ def main() -> None:
     ap.add_argument("--config", default=None)
     args = ap.parse_args()
     cfg = load_config(args.preset, args.config)
-    if cfg.sim.ll_loop_overhead_s == 0.0:  # the paper's host loop, unless the config sets one
-        cfg = override(cfg, {"sim": {"ll_loop_overhead_s": PAPER_HOST_OVERHEAD_S}})
+    cfg = override(cfg, {"sim": PAPER_FLIGHTS})
     print("parameters (sim section):")
     for sec, name, value, unit, _ in iter_fields(cfg):
         if sec == "sim" and (

@@ -20,7 +20,14 @@ def real_mean_abs(path) -> np.ndarray:
     return np.abs(d[:, 3:6]).mean(axis=0)
 
 
-PAPER_HOST = {"sim": {"ll_loop_overhead_s": 0.0033}}  # the paper's ~75 Hz streaming loop
+# how the paper's flights differed from the defaults (benchmarks/calibration.py, Findings)
+PAPER_HOST = {
+    "sim": {
+        "pid_reset_on_mode_change": False,
+        "seq_hold_height_m": 0.018,
+        "seq_goto_speed_mps": 0.075,
+    }
+}
 
 
 def test_circle_lowlevel_matches_real_flight(paper_dir, tmp_path):
@@ -35,7 +42,7 @@ def test_circle_lowlevel_matches_real_flight(paper_dir, tmp_path):
 
 def test_figure8_hl_baseline_matches_real_flight(paper_dir, tmp_path):
     ref = read_reference(paper_dir / "waypoints/hl_f8_FD_newstart.csv")
-    res = fly_hl_baseline(load_config(), ref, tmp_path, seed=0)
+    res = fly_hl_baseline(load_config(overrides=PAPER_HOST), ref, tmp_path, seed=0)
     te = res.metrics["temporal_error_mean_m"]
     real = real_mean_abs(paper_dir / "flight_logs/hl_commander/results_f8.csv")
     assert te["x"] == pytest.approx(real[0], rel=0.35)

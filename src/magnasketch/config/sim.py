@@ -47,6 +47,12 @@ class SimConfig:
     )
     pid_integration_limit: float = fld(5000.0, "", "default PID integral limit (position loops)")
     pid_filter_cutoff_hz: float = fld(20.0, "Hz", "low-pass on the position/velocity PID D terms")
+    pid_reset_on_mode_change: bool = fld(
+        True,
+        "",
+        "reset the PID controller when the setpoint mode changes (firmware 2026.08, PR #1645); "
+        "firmware up to 2025.12 (the paper flew 2024) resets it only while the thrust is 0",
+    )
     thrust_base_pwm: float = fld(36000.0, "PWM", "PID hover thrust feed-forward (of 65535)")
     thrust_min_pwm: float = fld(20000.0, "PWM", "PID minimum thrust while flying")
     rp_limit_deg: float = fld(20.0, "deg", "PID roll/pitch limit")
@@ -128,9 +134,17 @@ class SimConfig:
     seq_goto_speed_mps: float = fld(0.2, "m/s", "speed of the go_to moves (duration rule)")
     seq_settle_s: float = fld(1.0, "s", "wait after take-off and after the approach")
     seq_hold_s: float = fld(1.75, "s", "hold the first full-state setpoint this long")
+    seq_hold_height_m: float = fld(
+        0.0,
+        "m",
+        "hold the first setpoint this far above its z, then step down to the drawing (the paper's "
+        "scripts: 0.018, the go_to height; the HL baseline then also approaches at that height)",
+    )
     seq_land_duration_s: float = fld(2.0, "s", "high-level landing duration")
     hl_speed_mps: float = fld(0.075, "m/s", "HL baseline: go_to speed per waypoint")
     hl_loop_overhead_s: float = fld(0.0, "s", "HL baseline: extra host time per waypoint")
     ll_loop_overhead_s: float = fld(
-        0.0, "s", "low-level sequence: host time per setpoint beyond 10 ms (paper's host: 0.0033)"
+        0.0,
+        "s",
+        "low-level sequence: host time per setpoint beyond 10 ms (the paper's busy-wait loop: ~0)",
     )

@@ -173,13 +173,14 @@ def _stream(run: _Runner, traj: Trajectory) -> bool:
     cf = run.cf
     period = 0.01 + cf.cfg.sim.ll_loop_overhead_s
     hold = int(round(cf.cfg.sim.seq_hold_s / period))
+    lift = np.array([0.0, 0.0, cf.cfg.sim.seq_hold_height_m])
     debt = 0.0
     for k in range(-hold, len(traj)):
         i = max(k, 0)
         q = traj.quat[i]
         sp = quantize_full_state(
-            traj.command_pos[i], traj.vel[i], traj.acc[i], np.array([q[1], q[2], q[3], q[0]]),
-            traj.rates[i],
+            traj.command_pos[i] + (lift if k < 0 else 0.0), traj.vel[i], traj.acc[i],
+            np.array([q[1], q[2], q[3], q[0]]), traj.rates[i],
         )  # fmt: skip
         cf.setpoint_full_state(*sp)
         debt += period
@@ -224,6 +225,12 @@ def fly_hl_baseline(
         run = _Runner(cf, w, total, progress)
         ok = _takeoff(run, cfg)
         here = np.array([pts[0, 0], pts[0, 1], sc.seq_takeoff_height_m])
+        if ok and sc.seq_hold_height_m > 0:  # the paper's script: go_to the start, that high
+            above = pts[0] + np.array([0.0, 0.0, sc.seq_hold_height_m])
+            dur = float(np.linalg.norm(above - here)) / sc.hl_speed_mps
+            cf.hl_go_to(*above, 0.0, dur)
+            here = above
+            ok = run.wait(dur, "goto")
         debt = 0.0
         for i in range(len(pts)) if ok else ():
             dur = float(np.linalg.norm(pts[i] - here)) / sc.hl_speed_mps

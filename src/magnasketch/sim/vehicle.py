@@ -237,7 +237,7 @@ class VirtualCrazyflie(Telemetry):
             self._reset_controllers()
             self._yaw_des = math.degrees(yaw)
             return
-        if changed:
+        if changed and self.cfg.sim.pid_reset_on_mode_change:
             self._reset_controllers()
         if self.controller == "pid":
             self._pid_frame(sp, pos, vel, yaw)
