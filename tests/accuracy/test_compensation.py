@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from magnasketch.compensation import deconvolve, fit_fir, lag_steps, precompensate
+from magnasketch.compensation import deconvolve, end_taper, fit_fir, lag_steps, precompensate
 from magnasketch.config import load_config
 from magnasketch.drawing import Drawing
 from magnasketch.filters import moving_average as smooth
@@ -41,3 +41,20 @@ def test_learned_setpoints_cut_the_pid_lag_on_a_short_stroke() -> None:
     offset = setpoints.command - traj.pos
     assert np.abs(offset[:, :2]).max() > 0.005  # the setpoints lead the path
     assert np.abs(offset[:, 2]).max() <= 0.02 + 1e-9  # z corrections stay bounded
+    # the first setpoint is where the drone is brought and held before streaming: never moved
+    assert np.abs(offset[0]).max() < 1e-12 and np.abs(offset[-1]).max() < 1e-12
+
+
+def test_end_taper_ramps_within_the_holds_and_fft_padding_keeps_the_end_out_of_the_start() -> None:
+    pos = np.zeros((300, 3))
+    pos[80:220, 0] = np.linspace(0.0, 0.1, 140)
+    pos[220:, 0] = 0.1
+    w = end_taper(pos, max_ramp=50)
+    assert w[0] == 0.0 and w[-1] == 0.0 and np.all(w[50:250] == 1.0)
+    assert np.all(np.diff(w[:50]) > 0)
+    g = np.exp(-np.arange(40) / 8.0)
+    g /= g.sum()
+    e = np.zeros((400, 1))
+    e[-100:] = 0.05  # a large error at the end only
+    ds = deconvolve(e, g, 1e-3)
+    assert np.abs(ds[:100]).max() < 1e-6  # nothing wraps around into the start

@@ -172,11 +172,21 @@ def calibrate_board_cmd(
     uri: str = typer.Option(..., "--uri", help="The drone, e.g. radio://0/80/2M/E7E7E7E7E7."),
     out: Path = typer.Option(Path("board.toml"), "--out", "-o", help="TOML to write."),
     samples_s: float = typer.Option(1.0, "--average-s", help="Average the estimate this long."),
+    grid: int | None = typer.Option(
+        None,
+        "--grid",
+        help="Points per side (default flight.board_grid, 3): 3+ also maps the positioning "
+        "error over the board; 2 = the four corners, pose only.",
+    ),
     preset: str | None = PresetOpt,
     config: Path | None = ConfigOpt,
 ) -> None:
-    """Measure the board pose by carrying the drone (level, stylus on the board) to its corners."""
+    """Measure the board by carrying the drone (level, stylus on the board) over a grid of board
+    points: writes its pose and a map of the positioning error as a TOML for --config."""
+    from magnasketch.config import override
     from magnasketch.flight.calibrate import calibrate_board
 
     cfg = get_config(preset, config)
+    if grid is not None:
+        cfg = override(cfg, {"flight": {"board_grid": grid}}, "--grid")
     calibrate_board(uri, cfg, out, samples_s=samples_s, prompt=typer.prompt, echo=typer.echo)
