@@ -23,7 +23,8 @@ defaults, each from its released scripts or the firmware history; nothing fitted
   extra stylus friction of that sag (mean normal force while drawing ~0.09 N -> ~0.022 N now).
 - Stylus friction scales with the normal force, so the xy errors follow the z behaviour: the old
   reset + sag added ~30% to the LL xy error.
-- z (0.3-0.7x): the real z error is a slow +13 mm -> -5..-14 mm drift over the drawing (SD 3-10 mm);
+- z (0.2-0.7x; the simulated board is calibrated like ``calibrate-board``'s 3 x 3 grid, which
+  takes the Lighthouse field's z bowl out too): the real z error is a slow +13 mm -> -5..-14 mm drift over the drawing (SD 3-10 mm);
   the sim stays within ~2 mm. Tested, not adopted: posCtlPid.zKi = 2.0 (both paper scripts set
   zKi to the zKp value by mistake): LL z 0.15-0.44x, HL xy 1.3-1.8x (the sim's take-off wind-up
   then presses the stylus at ~0.1 N); an uncalibrated board (``board_calibrated = False``, the
