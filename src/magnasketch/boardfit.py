@@ -40,6 +40,15 @@ def grid_points(width_m: float, height_m: float, n: int) -> np.ndarray:
     return np.array(pts)
 
 
+def board_points(width_m: float, height_m: float, n: int) -> np.ndarray:
+    """The points ``calibrate-board`` measures (board xy, (N, 2), m): for n = 2 the corners
+    bottom-left, bottom-right, top-right, top-left; else :func:`grid_points`."""
+    if n == 2:
+        w, h = width_m / 2, height_m / 2
+        return np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
+    return grid_points(width_m, height_m, n)
+
+
 def fit_board(
     nominal_xy: np.ndarray, measured: np.ndarray, with_map: bool | None = None
 ) -> tuple[tuple[float, float, float], float, np.ndarray | None, float, float]:

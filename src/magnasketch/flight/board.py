@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from magnasketch.boardfit import fit_board, quad_basis
+from magnasketch.boardfit import board_points, fit_board, quad_basis
 from magnasketch.config import FlightConfig
 from magnasketch.errors import UserError
 
@@ -128,8 +128,7 @@ def fit_board_pose(
     if nominal_xy is None:
         if c.shape != (4, 3) or not np.all(np.isfinite(c)):
             raise UserError("calibration needs four finite corner positions (x, y, z)")
-        w, h = width_m / 2, height_m / 2
-        nominal_xy = np.array([[-w, -h], [w, -h], [w, h], [-w, h]])
+        nominal_xy = board_points(width_m, height_m, 2)
     origin, yaw, mp, rigid_rms, rms = fit_board(nominal_xy, c)
     maps = () if mp is None else tuple(tuple(float(v) for v in row) for row in mp)
     return BoardPose(origin, yaw, maps), rms

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from magnasketch.boardfit import grid_points
+from magnasketch.boardfit import board_points
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.fileio import atomic_write_text
@@ -29,11 +29,9 @@ CORNERS = ("bottom-left", "bottom-right", "top-right", "top-left")
 def calibration_points(cfg: Config) -> tuple[np.ndarray, list[str]]:
     """Board-frame xy (N, 2) to measure, and what to call each one when prompting."""
     n, w, h = cfg.flight.board_grid, cfg.board.width_m, cfg.board.height_m
+    pts = board_points(w, h, n)
     if n == 2:
-        return np.array([[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2], [-w / 2, h / 2]]), [
-            f"{c} corner" for c in CORNERS
-        ]
-    pts = grid_points(w, h, n)
+        return pts, [f"{c} corner" for c in CORNERS]
     names = [
         f"point {i + 1}/{len(pts)}, {x * 1e3:+.0f} mm right and {y * 1e3:+.0f} mm up from the "
         "board centre"

@@ -18,7 +18,7 @@ from collections import deque
 
 import numpy as np
 
-from magnasketch.boardfit import grid_points
+from magnasketch.boardfit import board_points
 from magnasketch.config.sim import SimConfig
 from magnasketch.errors import UserError
 from magnasketch.flight.board import BoardPose, fit_board_pose
@@ -56,10 +56,7 @@ def simulated_calibration(
 ) -> BoardPose:  # fmt: skip
     """The board pose (and map) ``calibrate-board`` would measure in this positioning error."""
     w, h = board_wh_m
-    if grid == 2:
-        nominal = np.array([[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2], [-w / 2, h / 2]])
-    else:
-        nominal = grid_points(w, h, grid)
+    nominal = board_points(w, h, grid)
     pts = np.column_stack([nominal, np.zeros(len(nominal))])
     drift = rng.normal(0.0, cfg.lighthouse_bias_m, 3) if cfg.lighthouse_bias_m > 0 else np.zeros(3)
     jitter = rng.normal(0.0, cfg.lighthouse_jitter_m / math.sqrt(CALIBRATION_SAMPLES), pts.shape)
