@@ -150,12 +150,20 @@ def test_refusals_before_take_off_send_nothing(tmp_path) -> None:  # noqa: ANN00
 
 
 def test_log_is_on_disk_during_the_flight(tmp_path) -> None:  # noqa: ANN001
+    import time
+
     seen = []
     seq, spy, v = _fly(tmp_path)
-    spy.hooks[300] = lambda: seen.append(len(read_flight_log(tmp_path / "log.csv").data))
+
+    def look() -> None:  # the writer thread may trail the 50x-real-time simulation: give it 5 s
+        t_end = time.monotonic() + 5.0
+        while len(read_flight_log(tmp_path / "log.csv").data) <= 50 and time.monotonic() < t_end:
+            time.sleep(0.01)
+        seen.append(len(read_flight_log(tmp_path / "log.csv").data))
+
+    spy.hooks[300] = look
     seq.run()
-    # rows are readable while flying (the writer thread may trail the 50x-real-time simulation)
-    assert seen and seen[0] > 50
+    assert seen and seen[0] > 50  # rows are on disk while flying, not only at the end
     assert len(read_flight_log(tmp_path / "log.csv").data) == seq.result.rows  # none lost
 
 
