@@ -94,9 +94,11 @@ def test_grid_fit_maps_a_smooth_positioning_error_over_the_board() -> None:
     )
     seen = true.pos_to_world(q) + distortion(q)  # where the positioning system reads board point q
     np.testing.assert_allclose(pose.pos_to_world(q), seen, atol=1e-9)
-    np.testing.assert_allclose(
-        pose.pos_to_board(seen), q, atol=1e-6
-    )  # iterated inverse: sub-micron
+    np.testing.assert_allclose(pose.pos_to_board(seen), q, atol=1e-6)  # iterated: sub-micron
+    far = np.array([[1.5, -1.0, 0.3]])  # a take-off point far off the board: the map is held
+    edge = np.array([[w / 2, -h / 2, 0.3]])
+    np.testing.assert_allclose(pose.map_offset(far), pose.map_offset(edge))
+    np.testing.assert_allclose(pose.pos_to_board(pose.pos_to_world(far)), far, atol=1e-9)
     assert np.abs(rigid.pos_to_board(seen) - q).max() > 0.001  # a rigid pose cannot see it
 
 
@@ -105,10 +107,11 @@ def test_board_map_round_trips_through_the_config_toml(tmp_path) -> None:  # noq
     from magnasketch.flight.calibrate import board_toml
 
     mp = ((0.001, 0.002, 0.0, 0.01, 0.0, -0.02), (0.0,) * 6, (-0.003, 0.0, 0.001, 0.0, 0.0, 0.0))
-    pose = BoardPose((0.1, 0.2, 0.3), 0.05, mp)
+    pose = BoardPose((0.1, 0.2, 0.3), 0.05, mp, (0.2, 0.15))
     f = tmp_path / "board.toml"
     f.write_text(board_toml(pose, 0.0004))
     back = BoardPose.from_config(load_config(toml_path=f).flight)
     np.testing.assert_allclose(back.map_m, mp, atol=1e-9)
     p = np.array([0.12, -0.07, 0.0])
     np.testing.assert_allclose(back.pos_to_world(p), pose.pos_to_world(p), atol=1e-6)
+    assert back.map_extent_m == (0.2, 0.15)

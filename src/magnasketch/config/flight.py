@@ -36,6 +36,9 @@ class FlightConfig:
     )
     board_map_y_m: tuple[float, ...] = fld((0.0,) * 6, "m", "correction map: y offset (as x)")
     board_map_z_m: tuple[float, ...] = fld((0.0,) * 6, "m", "correction map: z offset (as x)")
+    board_map_extent_m: tuple[float, float] = fld(
+        (0.0, 0.0), "m", "half width and height of the mapped area; the map is constant beyond it"
+    )
     volume_min_m: tuple[float, float, float] = fld((-1.0, -1.0, -0.05), "m", "flight volume min")
     volume_max_m: tuple[float, float, float] = fld((1.0, 1.0, 1.0), "m", "flight volume max")
     max_speed_mps: float = fld(1.0, "m/s", "refuse trajectories faster than this")

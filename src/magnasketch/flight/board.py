@@ -29,6 +29,9 @@ class BoardPose:
     origin_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     yaw_rad: float = 0.0
     map_m: tuple[tuple[float, ...], ...] = ()
+    map_extent_m: tuple[float, float] = (math.inf, math.inf)
+    """Half width and height (m) of the measured area: the map is held constant beyond it (a
+    quadratic extrapolated to a take-off point a metre away would mean nothing)."""
 
     @classmethod
     def from_config(cls, fc: FlightConfig) -> BoardPose:
@@ -36,14 +39,16 @@ class BoardPose:
         rows = (fc.board_map_x_m, fc.board_map_y_m, fc.board_map_z_m)
         mp = tuple(tuple(float(v) for v in r) for r in rows) if any(any(r) for r in rows) else ()
         origin = tuple(float(v) for v in fc.board_origin_m)
-        return cls(origin, float(fc.board_yaw_rad), mp)  # type: ignore[arg-type]
+        ext = tuple(float(v) if v > 0 else math.inf for v in fc.board_map_extent_m)
+        return cls(origin, float(fc.board_yaw_rad), mp, ext)  # type: ignore[arg-type]
 
     def map_offset(self, p_board: np.ndarray) -> np.ndarray:
         """The correction map's world-frame offset (..., 3) at board-frame points (m)."""
         p = np.asarray(p_board, float)
         if not self.map_m:
             return np.zeros_like(p)
-        return quad_basis(p[..., 0:2]) @ np.asarray(self.map_m).T
+        ext = np.asarray(self.map_extent_m, float)
+        return quad_basis(np.clip(p[..., 0:2], -ext, ext)) @ np.asarray(self.map_m).T
 
     @property
     def _rot(self) -> np.ndarray:
@@ -131,4 +136,5 @@ def fit_board_pose(
         nominal_xy = board_points(width_m, height_m, 2)
     origin, yaw, mp, rigid_rms, rms = fit_board(nominal_xy, c)
     maps = () if mp is None else tuple(tuple(float(v) for v in row) for row in mp)
-    return BoardPose(origin, yaw, maps), rms
+    ext = np.abs(np.asarray(nominal_xy, float)).max(axis=0)
+    return BoardPose(origin, yaw, maps, (float(ext[0]), float(ext[1]))), rms

@@ -65,6 +65,9 @@ def board_toml(pose: BoardPose, residual_m: float) -> str:
     )
     for axis, row in zip("xyz", pose.map_m, strict=False):
         text += f"board_map_{axis}_m = [{', '.join(f'{v:.6g}' for v in row)}]\n"
+    if pose.map_m and all(math.isfinite(v) for v in pose.map_extent_m):
+        ex, ey = pose.map_extent_m
+        text += f"board_map_extent_m = [{ex:.4f}, {ey:.4f}]\n"
     return text
 
 
