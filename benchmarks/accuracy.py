@@ -48,6 +48,22 @@ def fmt(vals: list[dict[str, float]], key: str) -> str:
     return f"{np.nanmean(v):7.2f} +-{np.nanstd(v):5.2f}"
 
 
+_OURS: dict[tuple[str, object], tuple] = {}
+
+
+def ours_prepared(name: str, cfg):  # type: ignore[no-untyped-def]
+    """(config on the paper's board, drawing, reference, learned setpoints) for ``name``; learned
+    once per run (the robustness sweep reuses the setpoints of the main table)."""
+    key = (name, cfg)
+    if key not in _OURS:
+        board_cfg = dataclasses.replace(cfg, board=preset("paper").board)
+        drawing = load_drawing(drawing_spec(name), board_cfg)
+        ref = plan(drawing, board_cfg).reference
+        traj, _ = track(ref, board_cfg)
+        _OURS[key] = (board_cfg, drawing, ref, ours_setpoints(traj, ref, board_cfg))
+    return _OURS[key]
+
+
 def run_drawing(
     name: str,
     cfg,
@@ -55,8 +71,7 @@ def run_drawing(
     tmp: Path,
     methods: tuple[str, ...] = ("hl", "paper mpc+pid", "ours"),
 ) -> dict[str, list[dict[str, float]]]:  # type: ignore[no-untyped-def]
-    board_cfg = dataclasses.replace(cfg, board=preset("paper").board)
-    drawing = load_drawing(drawing_spec(name), board_cfg)
+    board_cfg, drawing, ref, sp = ours_prepared(name, cfg)
     strokes = list(drawing.strokes)
     out: dict[str, list[dict[str, float]]] = {m: [] for m in methods}
     pcfg = paper_config("paper", board_cfg, name)
@@ -66,9 +81,6 @@ def run_drawing(
         )
     pref = plan(drawing, pcfg).reference
     ptraj, _ = track(pref, pcfg)
-    ref = plan(drawing, board_cfg).reference
-    traj, _ = track(ref, board_cfg)
-    sp = ours_setpoints(traj, ref, board_cfg)
     times = {
         "paper": float((pref.pen > 0.5).sum()) * pref.dt,
         "ours": float((ref.pen > 0.5).sum()) * ref.dt,
@@ -87,50 +99,20 @@ def run_drawing(
 
 
 def robustness(name: str, cfg, seeds: int, tmp: Path) -> None:  # type: ignore[no-untyped-def]
-    board_cfg = dataclasses.replace(cfg, board=preset("paper").board)
-    drawing = load_drawing(drawing_spec(name), board_cfg)
+    board_cfg, drawing, _, sp = ours_prepared(name, cfg)  # learned on the nominal model only
     strokes = list(drawing.strokes)
-    ref = plan(drawing, board_cfg).reference
-    traj, _ = track(ref, board_cfg)
-    sp = ours_setpoints(traj, ref, board_cfg)  # learned on the nominal model only
-    m = board_cfg.model
-    cases = [
-        ("nominal", board_cfg, {}),
-        (
-            "magnet -50 %",
-            board_cfg,
-            {"truth": dataclasses.replace(m, magnet_pull_N=0.5 * m.magnet_pull_N)},
-        ),
-        (
-            "magnet +50 %",
-            board_cfg,
-            {"truth": dataclasses.replace(m, magnet_pull_N=1.5 * m.magnet_pull_N)},
-        ),
-        (
-            "friction -50 %",
-            board_cfg,
-            {"truth": dataclasses.replace(m, friction_mu=0.5 * m.friction_mu)},
-        ),
-        (
-            "friction +50 %",
-            board_cfg,
-            {"truth": dataclasses.replace(m, friction_mu=1.5 * m.friction_mu)},
-        ),
+    m, sim = board_cfg.model, board_cfg.sim
+    cases = [("nominal", board_cfg, {})]
+    for label, field, f in (("magnet", "magnet_pull_N", 0.5), ("magnet", "magnet_pull_N", 1.5),
+                            ("friction", "friction_mu", 0.5), ("friction", "friction_mu", 1.5)):  # fmt: skip
+        truth = dataclasses.replace(m, **{field: f * getattr(m, field)})
+        cases.append((f"{label} {100 * (f - 1):+.0f} %", board_cfg, {"truth": truth}))
+    cases += [
         ("board -3 mm", board_cfg, {"board_offset_m": -0.003}),
         ("board +3 mm", board_cfg, {"board_offset_m": 0.003}),
-        (
-            "latency 20 ms",
-            dataclasses.replace(
-                board_cfg, sim=dataclasses.replace(board_cfg.sim, radio_latency_s=0.02)
-            ),
-            {},
-        ),
-        (
-            "loss 5 %",
-            dataclasses.replace(board_cfg, sim=dataclasses.replace(board_cfg.sim, radio_loss=0.05)),
-            {},
-        ),
-    ]
+        ("latency 20 ms", dataclasses.replace(board_cfg, sim=dataclasses.replace(sim, radio_latency_s=0.02)), {}),
+        ("loss 5 %", dataclasses.replace(board_cfg, sim=dataclasses.replace(sim, radio_loss=0.05)), {}),
+    ]  # fmt: skip
     print(f"\nrobustness of ours on {name} ({seeds} seeds; setpoints learned on the nominal model)")
     print(
         f"{'case':16s} {'spatial mean':>15s} {'p95':>15s} {'temporal x':>15s} {'temporal y':>15s} {'coverage %':>15s} {'stray %':>15s}"

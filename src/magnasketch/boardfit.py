@@ -51,8 +51,8 @@ def board_points(width_m: float, height_m: float, n: int) -> np.ndarray:
 
 def fit_board(
     nominal_xy: np.ndarray, measured: np.ndarray, with_map: bool | None = None
-) -> tuple[tuple[float, float, float], float, np.ndarray | None, float, float]:
-    """Fit (origin (m), yaw (rad), map (3, 6) or None, rigid rms (m), rms after the map (m)).
+) -> tuple[tuple[float, float, float], float, np.ndarray | None, float]:
+    """Fit (origin (m), yaw (rad), map (3, 6) or None, residual rms (m) of pose and map).
 
     ``nominal_xy`` (N, 2): the board points (board frame); ``measured`` (N, 3): the positions
     estimated there (world frame). ``with_map``: fit the correction map (default: when N >= 9).
@@ -78,14 +78,13 @@ def fit_board(
     origin = (float(oxy[0]), float(oxy[1]), float(c[:, 2].mean()))
     rigid = np.column_stack([a @ rot.T + oxy, np.full(len(a), origin[2])])
     resid = c - rigid
-    rms = float(np.sqrt(np.mean(np.sum(resid**2, axis=1))))
     if with_map is None:
         with_map = len(a) >= 9
     if not with_map:
-        return origin, yaw, None, rms, rms
+        return origin, yaw, None, float(np.sqrt(np.mean(np.sum(resid**2, axis=1))))
     basis = quad_basis(a)
     if np.linalg.matrix_rank(basis) < MAP_TERMS:
         raise UserError("a correction map needs a grid of at least 3 x 3 board points")
     coef, *_ = np.linalg.lstsq(basis, resid, rcond=None)
     after = resid - basis @ coef
-    return origin, yaw, coef.T.copy(), rms, float(np.sqrt(np.mean(np.sum(after**2, axis=1))))
+    return origin, yaw, coef.T.copy(), float(np.sqrt(np.mean(np.sum(after**2, axis=1))))

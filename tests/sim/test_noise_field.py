@@ -41,10 +41,10 @@ def test_field_is_cm_scale_and_a_grid_calibration_takes_out_most_of_it() -> None
 def test_the_estimate_is_in_the_calibrated_board_frame() -> None:
     cf = VirtualCrazyflie(load_config(), noise="lighthouse", seed=3)
     est = cf.estimator
-    assert est.board.map_m  # a 3 x 3 grid (the default) fits a map
+    assert est.calibration.map_m  # a 3 x 3 grid (the default) fits a map
     p = _board_points()
     raw = p + est.field(p)
-    left = np.linalg.norm(est.board.pos_to_board(raw) - p, axis=1)
+    left = np.linalg.norm(est.calibration.pos_to_board(raw) - p, axis=1)
     assert left.mean() < 0.3 * np.linalg.norm(raw - p, axis=1).mean()
     assert left.max() < 0.003  # drift at calibration time and what the map cannot follow
 

@@ -134,7 +134,7 @@ def fit_board_pose(
         if c.shape != (4, 3) or not np.all(np.isfinite(c)):
             raise UserError("calibration needs four finite corner positions (x, y, z)")
         nominal_xy = board_points(width_m, height_m, 2)
-    origin, yaw, mp, rigid_rms, rms = fit_board(nominal_xy, c)
+    origin, yaw, mp, rms = fit_board(nominal_xy, c)
     maps = () if mp is None else tuple(tuple(float(v) for v in row) for row in mp)
     ext = np.abs(np.asarray(nominal_xy, float)).max(axis=0)
     return BoardPose(origin, yaw, maps, (float(ext[0]), float(ext[1]))), rms

@@ -87,7 +87,7 @@ class LighthouseEstimator:
         self.field = DistortionField(
             rng, cfg.lighthouse_field_m if self.on else 0.0, cfg.lighthouse_field_scale_m
         )
-        self.board = (
+        self.calibration = (
             simulated_calibration(self.field, cfg, rng, board_wh_m, board_grid)
             if self.on and cfg.board_calibrated
             else BoardPose()
@@ -126,8 +126,8 @@ class LighthouseEstimator:
                 0.0, c.lighthouse_bias_m, 3
             )
             pos = pos + self.field(pos) + self.bias + self.rng.normal(0.0, c.lighthouse_jitter_m, 3)
-            pos = self.board.pos_to_board(pos)
-            vel = self.board.vec_to_board(vel + self.rng.normal(0.0, c.velocity_noise_mps, 3))
+            pos = self.calibration.pos_to_board(pos)
+            vel = self.calibration.vec_to_board(vel + self.rng.normal(0.0, c.velocity_noise_mps, 3))
         self._hist.append((pos, vel))
         self.pos, self.vel = self._hist[0]
         return self.pos, self.vel

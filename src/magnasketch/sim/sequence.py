@@ -123,6 +123,17 @@ def _land(run: _Runner, cfg: Config) -> None:
         run.wait(0.5, "landed")
 
 
+def _vehicle(
+    cfg: Config, pts: np.ndarray, seed: int, controller: str, noise: str,
+    vehicle_kwargs: dict[str, object] | None,
+) -> VirtualCrazyflie:  # fmt: skip
+    """The virtual drone standing under the first of ``pts`` (board frame, m), inking their area."""
+    return VirtualCrazyflie(
+        cfg, seed=seed, controller=controller, noise=noise, start_xy=(pts[0, 0], pts[0, 1]),
+        ink_extent=_ink_extent(cfg, pts), **(vehicle_kwargs or {}),  # type: ignore[arg-type]
+    )  # fmt: skip
+
+
 def fly_lowlevel(
     cfg: Config,
     traj: Trajectory,
@@ -143,10 +154,7 @@ def fly_lowlevel(
             f"trajectory step is {traj.dt:g} s; the sequence streams at 100 Hz: resample to 0.01 s"
         )
     x0 = traj.pos[0]
-    cf = VirtualCrazyflie(
-        cfg, seed=seed, controller=controller, noise=noise, start_xy=(x0[0], x0[1]),
-        ink_extent=_ink_extent(cfg, traj.pos), **(vehicle_kwargs or {}),  # type: ignore[arg-type]
-    )  # fmt: skip
+    cf = _vehicle(cfg, traj.pos, seed, controller, noise, vehicle_kwargs)
     approach = x0 + np.array([0.0, 0.0, sc.seq_approach_height_m])
     hover = np.array([x0[0], x0[1], sc.seq_takeoff_height_m])
     goto_s = max(float(np.linalg.norm(approach - hover)) / sc.seq_goto_speed_mps, 0.5)
@@ -212,10 +220,7 @@ def fly_hl_baseline(
     sc = cfg.sim
     pts = ref.pos
     _volume_check(cfg, pts, "reference")
-    cf = VirtualCrazyflie(
-        cfg, seed=seed, controller=controller, noise=noise, start_xy=(pts[0, 0], pts[0, 1]),
-        ink_extent=_ink_extent(cfg, pts), **(vehicle_kwargs or {}),  # type: ignore[arg-type]
-    )  # fmt: skip
+    cf = _vehicle(cfg, pts, seed, controller, noise, vehicle_kwargs)
     length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
     total = 0.2 + sc.seq_takeoff_duration_s + sc.seq_settle_s + length / sc.hl_speed_mps
     total += len(pts) * sc.hl_loop_overhead_s + sc.seq_land_duration_s + 3.0
