@@ -23,14 +23,14 @@ defaults, each from its released scripts or the firmware history; nothing fitted
   extra stylus friction of that sag (mean normal force while drawing ~0.09 N -> ~0.022 N now).
 - Stylus friction scales with the normal force, so the xy errors follow the z behaviour: the old
   reset + sag added ~30% to the LL xy error.
-- z (0.2-0.7x; the simulated board is calibrated like ``calibrate-board``'s 3 x 3 grid, which
-  takes the Lighthouse field's z bowl out too): the real z error is a slow +13 mm -> -5..-14 mm drift over the drawing (SD 3-10 mm);
+- z (0.3-0.8x; the simulated board is calibrated like ``calibrate-board``'s 3 x 3 grid, which
+  takes the Lighthouse field's z bowl out too, held constant beyond the 0.4 x 0.3 m board): the real z error is a slow +13 mm -> -5..-14 mm drift over the drawing (SD 3-10 mm);
   the sim stays within ~2 mm. Tested, not adopted: posCtlPid.zKi = 2.0 (both paper scripts set
   zKi to the zKp value by mistake): LL z 0.15-0.44x, HL xy 1.3-1.8x (the sim's take-off wind-up
   then presses the stylus at ~0.1 N); an uncalibrated board (``board_calibrated = False``, the
   paper measured its offsets by hand; 3 seeds): z 0.75-1.93x, x 0.91-1.34x, y 0.69-1.03x. So the
   board's tilt/height in the Lighthouse frame (random here) is the likely z cause; not measured.
-- Not explained: the real figure-8 y error (0.7x in sim). Real y at the figure's 2nd harmonic:
+- Not explained: the real figure-8 y error (0.68-0.71x in sim). Real y at the figure's 2nd harmonic:
   gain 1.03-1.06, phase -52/-54 deg per 500 rows; sim 0.95, -35/-36 deg (a linear PID cascade
   model gives ~-36 deg at 10 ms rows): the real loop is less damped near 2x the figure frequency. The paper's script sends
   the MPC quaternion scalar-first into cflib's [x, y, z, w] (a yaw setpoint of ~the MPC roll,
