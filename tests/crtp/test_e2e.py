@@ -120,9 +120,12 @@ def test_server_killed_mid_flight_reports_lost_link_and_keeps_log(tmp_path) -> N
         killed: list[float] = []
         send = backend.send_full_state
 
+        drawn = [0]
+
         def send_then_kill(*a) -> None:  # noqa: ANN002
             send(*a)
-            if not killed and len(seq._send_times) == 100:
+            drawn[0] += seq._mode == "draw"
+            if not killed and drawn[0] == 100:
                 proc.send_signal(signal.SIGKILL)
                 killed.append(time.monotonic())
 
@@ -165,9 +168,9 @@ def test_ctrl_c_while_drawing_lands_without_motors_off_in_air(serve, tmp_path) -
         proc.kill()
     assert proc.returncode == 1, err
     assert "aborted (interrupted (Ctrl-C))" in err
-    after = [i.kind for i in srv.record.items()[n_at_interrupt:] if i.kind != "full_state"]
-    assert after[:2] == ["hl_go_to", "notify_stop"]  # high-level command first, then hand over
-    assert "hl_land" in after and after.index("hl_land") < after.index("hl_stop")
+    after = [i.kind for i in srv.record.items()[n_at_interrupt:] if i.kind not in ("full_state",
+                                                                                   "param")]
+    assert after == ["hl_land", "notify_stop", "hl_stop"]  # lifted streamed; high-level landing
     assert srv.record.motors_off_in_air() == []
     assert [i for i in srv.record.items() if i.kind in MOTORS_OFF and i.airborne] == []
     assert not v.crashed and not srv.airborne()
@@ -177,8 +180,8 @@ def test_ctrl_c_while_drawing_lands_without_motors_off_in_air(serve, tmp_path) -
     # the drawing stopped at once: what was streamed after the Ctrl-C is a vertical lift
     fs = np.array(
         [i.args for i in srv.record.items()[n_at_interrupt + 10 :] if i.kind == "full_state"]
-    )
-    assert len(fs) > 10 and np.ptp(fs[:, :2], axis=0).max() < 0.005 and np.ptp(fs[:, 2]) > 0.03
+    )[:40]
+    assert len(fs) == 40 and np.ptp(fs[:, :2], axis=0).max() < 0.005 and np.ptp(fs[:, 2]) > 0.03
 
 
 @pytest.mark.parametrize("bad", ["nope.csv", "malformed"])
@@ -269,12 +272,13 @@ def test_setpoints_arrive_in_the_board_frame_scalar_last(serve, tmp_path) -> Non
     r = FlightSequence(CflibBackend(srv.uri, cfg, BOARD), traj, cfg, tmp_path / "log.csv").run()
     assert r.status == "landed"
     n_hold = int(round(cfg.flight.hold_s / traj.dt))
-    k = n_hold + 100  # sample 100 of the trajectory
+    q_xyzw = [*q_wxyz[1:], q_wxyz[0]]
+    first = next(i for i, g in enumerate(got) if abs(abs(float(np.dot(g[3], q_xyzw))) - 1) < 1e-4)
+    k = first + n_hold + 100  # sample 100 of the trajectory (the moves before it are level)
     pos, vel, acc, q, rates = got[k]
     np.testing.assert_allclose(pos, traj.pos[100], atol=2e-3)  # board frame again, mm quantised
     np.testing.assert_allclose(vel, traj.vel[100], atol=2e-3)
     np.testing.assert_allclose(acc, traj.acc[100], atol=2e-3)
-    q_xyzw = [*q_wxyz[1:], q_wxyz[0]]
     assert abs(abs(float(np.dot(q, q_xyzw))) - 1) < 1e-4  # scalar last, same rotation
     np.testing.assert_allclose(rates, [0.1, -0.2, 0.3], atol=2e-3)  # rad/s through mrad/s
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -134,7 +135,8 @@ def test_hover_pwm_from_motor_curve(cfg):
 
 
 def test_mellinger_hover_and_feedforward(cfg):
-    g = M.mellinger_gains(cfg.sim, 0.034)
+    assert M.mellinger_gains(cfg.sim, 0.034)[M.MASS] == cfg.sim.mel_mass_kg == 0.029  # CF_MASS
+    g = M.mellinger_gains(dataclasses.replace(cfg.sim, mel_mass_kg=0.0), 0.034)  # model's mass
     s = np.zeros(M.N_MEL_STATE)
     M.mellinger_reset(s)
     q = np.array([1.0, 0, 0, 0])

@@ -10,12 +10,13 @@ from helpers import figure8, with_pos
 
 from magnasketch.config import load_config
 from magnasketch.errors import UserError
+from magnasketch.flight.backend import Telemetry
 from magnasketch.flight.board import BoardPose
+from magnasketch.flight.preflight import positioning_ok
 from magnasketch.flight.safety import (
     FlightMonitor,
     check_start,
     check_trajectory,
-    estimator_settled,
 )
 from magnasketch.trajectory import Trajectory
 
@@ -94,11 +95,29 @@ def test_live_start_checks() -> None:
         check_start(np.array([1.5, 0.0, 0.0]), 4.0, CFG)
 
 
-def test_estimator_settled_needs_a_full_small_steady_window() -> None:
-    small = [(1e-4, 1e-4, 1e-4)] * 10
-    assert estimator_settled(small, CFG)
-    assert not estimator_settled(small[:5], CFG)
-    assert not estimator_settled([*small[:9], (0.01, 1e-4, 1e-4)], CFG)
+def test_a_position_fix_needs_small_position_variances_and_base_stations() -> None:
+    good = Telemetry(t_s=0.0, pos=np.zeros(3), var=np.full(3, 1e-5), lh_status=2, lh_active=3)
+    assert positioning_ok(good, 1e-3) is None
+    mocap = Telemetry(t_s=0.0, pos=np.zeros(3), var=np.full(3, 1e-5))  # no Lighthouse deck
+    assert positioning_ok(mocap, 1e-3) is None
+    reset = Telemetry(t_s=0.0, pos=np.zeros(3), var=np.array([100.0, 100.0, 1.0]))
+    assert "position variance 1e+02" in (positioning_ok(reset, 1e-3) or "")
+    blind = Telemetry(t_s=0.0, pos=np.zeros(3), var=np.full(3, 1e-5), lh_status=0, lh_active=0)
+    assert "no Lighthouse base station" in (positioning_ok(blind, 1e-3) or "")
+    assert "not estimating" in (positioning_ok(
+        Telemetry(t_s=0.0, pos=np.zeros(3), var=np.full(3, 1e-5), lh_status=1, lh_active=1), 1e-3
+    ) or "")  # fmt: skip
+
+
+def test_monitor_lands_when_the_fix_is_lost_for_a_while() -> None:
+    mon = FlightMonitor(CFG)
+    blind = Telemetry(t_s=0.0, pos=np.zeros(3), var=np.full(3, 1e-5), lh_status=0, lh_active=0)
+    good = Telemetry(t_s=0.0, pos=np.zeros(3), var=np.full(3, 1e-5), lh_status=2, lh_active=3)
+    assert mon.fault(0.0, np.zeros(3), 4.0, blind) is None  # a dropout is not enough
+    assert mon.fault(0.1, np.zeros(3), 4.0, good) is None
+    assert mon.fault(0.2, np.zeros(3), 4.0, blind) is None
+    fault = mon.fault(0.2 + CFG.flight.positioning_timeout_s, np.zeros(3), 4.0, blind)
+    assert "position fix lost: no Lighthouse base station" in (fault or "")
 
 
 def test_monitor_needs_sustained_low_battery_and_flags_volume() -> None:

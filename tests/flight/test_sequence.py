@@ -22,14 +22,16 @@ class Spy(SimBackend):
         self.calls: list[tuple[str, float]] = []
         self.n_sp = 0
         self.hooks: dict[int, object] = {}
+        self.seq: FlightSequence | None = None
 
     def _rec(self, name: str) -> None:
         self.calls.append((name, float(self.vehicle.true_state()[2])))
 
     def send_full_state(self, *a) -> None:  # noqa: ANN002
-        self.n_sp += 1
-        if self.n_sp in self.hooks:
-            self.hooks[self.n_sp]()  # type: ignore[operator]
+        if self.seq is None or self.seq._mode in ("hold", "draw"):  # count the drawing's rows
+            self.n_sp += 1
+            if self.n_sp in self.hooks:
+                self.hooks[self.n_sp]()  # type: ignore[operator]
         self._rec("full_state")
         super().send_full_state(*a)
 
@@ -37,17 +39,9 @@ class Spy(SimBackend):
         self._rec("notify")
         super().notify_setpoint_stop(ms)
 
-    def hl_takeoff(self, z: float, d: float) -> None:
-        self._rec("takeoff")
-        super().hl_takeoff(z, d)
-
     def hl_land(self, z: float, d: float) -> None:
         self._rec("land")
         super().hl_land(z, d)
-
-    def hl_go_to(self, p, yaw: float, d: float) -> None:  # noqa: ANN001
-        self._rec("go_to")
-        super().hl_go_to(p, yaw, d)
 
     def hl_stop(self) -> None:
         self._rec("stop")
@@ -67,6 +61,7 @@ def _fly(tmp_path, vehicle=None, traj=None, cfg=None, hooks=None):  # noqa: ANN0
     spy = Spy(v)
     spy.hooks = hooks or {}
     seq = FlightSequence(spy, traj or figure8(), cfg, tmp_path / "log.csv")
+    spy.seq = seq
     return seq, spy, v
 
 
@@ -78,7 +73,7 @@ def _modes(log) -> list[str]:  # noqa: ANN001
     return out
 
 
-def test_completed_flight_phases_and_handover(tmp_path) -> None:  # noqa: ANN001
+def test_completed_flight_phases_streamed(tmp_path) -> None:  # noqa: ANN001
     seq, spy, v = _fly(tmp_path)
     r = seq.run()
     assert r.status == "landed" and not v.crashed
@@ -86,9 +81,8 @@ def test_completed_flight_phases_and_handover(tmp_path) -> None:  # noqa: ANN001
     assert _modes(log) == ["idle", "takeoff", "goto", "descend", "hold", "draw", "lift", "goto",
                            "land", "landed"]  # fmt: skip
     assert int(np.sum(log.col("mode") == MODES.index("draw"))) == len(figure8())
-    # after the stream: the high-level go_to first, then notify-stop; stop only on the ground
-    assert spy.kinds() == ["takeoff", "go_to", "full_state", "go_to", "notify", "go_to", "land",
-                           "stop"]  # fmt: skip
+    # streamed up to the landing, which is handed to the high-level commander; stop on the ground
+    assert spy.kinds() == ["full_state", "land", "notify", "stop"]
     assert [z for k, z in spy.calls if k == "stop"][0] < 0.01
     np.testing.assert_allclose(v.pos[:2], [-0.1, -0.05], atol=0.01)  # landed where it took off
     assert r.pacing is not None and r.pacing.median_ms == pytest.approx(10.0, abs=0.01)
@@ -105,8 +99,6 @@ def test_abort_request_during_drawing_lifts_and_lands(tmp_path) -> None:  # noqa
     assert draw.sum() == 100 - int(round(load_config().flight.hold_s / 0.01))  # drawing stopped
     lift = log.col("mode") == MODES.index("abort")
     assert np.nanmax(log.col("sp_z")[lift]) == pytest.approx(0.05, abs=1e-3)  # lifted 5 cm
-    i = [k for k, _ in spy.calls].index("notify")
-    assert [k for k, _ in spy.calls][i - 1] == "go_to"
     assert all(z < 0.01 for k, z in spy.calls if k == "stop")
 
 
@@ -118,7 +110,7 @@ def test_exception_in_flight_lands_then_propagates(tmp_path) -> None:  # noqa: A
     with pytest.raises(RuntimeError, match="sensor glitch"):
         seq.run()
     assert not v.crashed and v.pos[2] < 0.01 and not v.motors_on
-    assert "land" in spy.kinds() and spy.kinds()[-1] == "stop"
+    assert spy.kinds()[-3:] == ["land", "notify", "stop"]
     log = read_flight_log(tmp_path / "log.csv")
     assert _modes(log)[-4:] == ["abort", "goto", "land", "landed"]
     assert np.sum(log.col("mode") == MODES.index("draw")) > 0  # the rows before the fault are kept
@@ -141,7 +133,7 @@ def test_refusals_before_take_off_send_nothing(tmp_path) -> None:  # noqa: ANN00
     assert spy.calls == []
 
     v = KinematicStandIn(cfg)
-    v.estimate = lambda: {**KinematicStandIn.estimate(v), "kalman.varPX": 0.5}  # never settles
+    v.estimate = lambda: {**KinematicStandIn.estimate(v), "kalman.varX": 0.5}  # never settles
     cfg2 = load_config(overrides={"flight": {"estimator_timeout_s": 1.0}})
     seq, spy, _ = _fly(tmp_path, vehicle=v, cfg=cfg2)
     with pytest.raises(UserError, match="estimator not converged"):
@@ -191,7 +183,8 @@ def test_mellinger_uses_the_feed_forward_and_tracks_better(tmp_path) -> None:  #
     for c in ("pid", "mellinger"):
         v = VirtualCrazyflie(cfg, seed=1, start_xy=(-0.1, -0.05))
         r = FlightSequence(SimBackend(v), figure8(), cfg, tmp_path / f"{c}.csv", controller=c).run()
-        assert r.status == "landed" and v.controller == c
+        assert r.status == "landed" and f"stabilizer.controller = {1 + (c == 'mellinger')}" in r.params
+        assert v.controller == "pid"  # put back after the flight
         log = read_flight_log(tmp_path / f"{c}.csv")
         d = log.col("mode") == MODES.index("draw")
         errs[c] = np.abs(log.cols("true_x", "true_y")[d] - log.cols("sp_x", "sp_y")[d]).mean()
@@ -271,7 +264,9 @@ def test_abort_during_take_off_lands_without_drawing(tmp_path) -> None:  # noqa:
     seq._on_event = lambda m: m.startswith("takeoff") and seq.request_abort("interrupted (Ctrl-C)")
     r = seq.run()
     assert r.status == "aborted" and r.took_off and not v.crashed and v.pos[2] < 0.01
-    assert spy.n_sp == 0 and spy.kinds()[-2:] == ["land", "stop"]
+    log = read_flight_log(tmp_path / "log.csv")
+    assert "draw" not in _modes(log) and _modes(log)[-3:] == ["goto", "land", "landed"]
+    assert spy.kinds()[-3:] == ["land", "notify", "stop"]
 
 
 def test_abort_before_take_off_sends_nothing(tmp_path) -> None:  # noqa: ANN001

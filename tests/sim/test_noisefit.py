@@ -56,4 +56,6 @@ def test_simulated_estimate_has_the_jitter_it_was_given() -> None:
     got = f["lighthouse_jitter_m"] * np.asarray(f["lighthouse_jitter_axes"])
     assert got == pytest.approx([0.003, 0.001, 0.002], rel=0.15)
     assert f["lighthouse_jitter_tau_s"] == pytest.approx(0.04, rel=0.3)
-    assert est.variance == pytest.approx(np.array([0.003, 0.001, 0.002]) ** 2)
+    # the filter's position variance is within its clamp and below one measurement's
+    pv = est.position_variance
+    assert np.all(pv >= 1e-6) and np.all(pv <= np.array([0.003, 0.001, 0.002]) ** 2)

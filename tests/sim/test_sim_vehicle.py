@@ -187,9 +187,9 @@ def test_params_and_controller_switch(cfg):
     assert cf.controller == "mellinger"
     cf.set_param("kalman.resetEstimation", 1)
     assert cf.get_param("kalman.resetEstimation") == 0
-    assert cf.estimate()["kalman.varPX"] > 1e-3  # re-converging after the reset
+    assert cf.estimate()["kalman.varX"] == 100.0  # the firmware's reset, clamped
     cf.advance(3.0)
-    assert cf.estimate()["kalman.varPX"] < 1e-5
+    assert cf.estimate()["kalman.varX"] < 1e-5
     with pytest.raises(KeyError):
         cf.get_param("nope.nothing")
 

@@ -93,6 +93,8 @@ def fly_cmd(
         typer.echo(result.pacing.line())
     if result.skipped_setpoints:
         typer.echo(f"{result.skipped_setpoints} setpoints skipped (the sender fell behind)")
+    if result.log_packets_dropped:
+        typer.echo(f"{result.log_packets_dropped} log packets lost on the link (see flight.json)")
     if result.status == "landed":
         typer.echo(f"flight completed and landed; log in {out / 'log.csv'}")
         return
@@ -101,9 +103,14 @@ def fly_cmd(
         typer.secho(f"flight aborted ({result.reason}); {where}; log kept in {out / 'log.csv'}",
                     fg="yellow", err=True)  # fmt: skip
         raise typer.Exit(1)
+    after = (
+        "A landing was requested in case it gets through; otherwise the drone's watchdog levels "
+        "it out after 0.5 s and stops its motors after 2 s (it then needs a reboot)"
+        if result.took_off
+        else "The drone had not taken off"
+    )
     typer.secho(
-        f"error: {result.reason}. The drone's watchdog levels it out and stops it; "
-        f"log kept in {out / 'log.csv'}",
+        f"error: {result.reason}. {after}; log kept in {out / 'log.csv'}",
         fg="red",
         err=True,
     )
@@ -161,7 +168,8 @@ def sim_server_cmd(
         srv.stop()
         bad = srv.record.motors_off_in_air()
         typer.echo(
-            f"served {srv.packets_in} packets in, {srv.packets_out} out; "
+            f"served {srv.packets_in} packets in, {srv.packets_out} out "
+            f"({srv.log_dropped} log packets dropped, transmit queue full); "
             f"motors-off commands while airborne: {len(bad)}",
             err=True,
         )

@@ -222,6 +222,8 @@ RENAMED: dict[tuple[str, str], Callable[[Any], tuple[str, Any]]] = {
         if isinstance(v, bool)
         else ("board_calibrated", v)
     ),
+    # a count of 100 Hz variance samples before the wait became a time on the position variances
+    ("flight", "estimator_window"): lambda v: ("estimator_settle_s", max(1.0, 0.01 * float(v))),
 }
 """Settings under an old name: (section, old key) -> value -> (new key, value)."""
 

@@ -102,10 +102,27 @@ class FlightConfig:
     land_at_takeoff: bool = fld(True, "", "land where the drone took off (else at landing_xy_m)")
     landing_xy_m: tuple[float, float] = fld((0.0, 0.0), "m", "landing point, board frame")
     handover_valid_ms: int = fld(
-        200, "ms", "low-level setpoint stays valid this long after notify-stop (handover)"
+        0, "ms", "remain-valid time sent with notify-stop (ignored since firmware 2022.01; older "
+        "firmware levels the drone out after it, so 0 as cflib's motion commander sends)"
     )
-    estimator_var_max_m2: float = fld(1e-3, "m^2", "position variance below which Kalman is ready")
-    estimator_window: int = fld(10, "", "variance samples that must all be settled")
+    estimator_var_max_m2: float = fld(
+        1e-3,
+        "m^2",
+        "Kalman position variance (kalman.varX/Y/Z) below which the estimate is usable, before "
+        "take-off and in flight",
+    )
+    estimator_settle_s: float = fld(
+        1.0, "s", "the position fix must be good and steady this long before take-off"
+    )
+    positioning_timeout_s: float = fld(
+        0.3, "s", "in flight, land when no base station has been in view this long"
+    )
+    mellinger_mass_kg: float = fld(
+        0.0,
+        "kg",
+        "ctrlMel.mass written before a Mellinger flight (0 = the model's total mass, airframe + "
+        "stylus; the firmware's default is a bare Crazyflie's)",
+    )
     estimator_timeout_s: float = fld(10.0, "s", "give up waiting for the estimator after this")
     connect_timeout_s: float = fld(15.0, "s", "give up connecting after this")
     volume_margin_m: float = fld(0.05, "m", "in flight, abort when the estimate leaves the volume")

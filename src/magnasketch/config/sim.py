@@ -71,7 +71,12 @@ class SimConfig:
     mel_att_z: tuple[float, float, float, float] = fld(
         (60000.0, 12000.0, 500.0, 1500.0), "PWM", "yaw (kR, kw, ki_m, i-range)"
     )
-    mel_mass_kg: float = fld(0.0, "kg", "Mellinger mass parameter (0 = the model's total mass)")
+    mel_mass_kg: float = fld(
+        0.029,
+        "kg",
+        "the drone's ctrlMel.mass before a flight writes it (firmware default CF_MASS, a bare "
+        "Crazyflie 2.x; 0 = the model's total mass)",
+    )
     mel_mass_thrust: float = fld(
         132000.0,
         "PWM/N",
@@ -144,11 +149,34 @@ class SimConfig:
     velocity_noise_mps: float = fld(0.003, "m/s", "white velocity-estimate noise SD per axis")
     gyro_noise_radps: float = fld(0.002, "rad/s", "white gyro noise SD per axis")
     estimate_delay_s: float = fld(0.0, "s", "age of the position estimate the controller uses")
+    lighthouse_visible: bool = fld(
+        True,
+        "",
+        "base stations in view of the deck (false: no positioning; the Kalman filter dead-reckons "
+        "on the IMU from where a reset put it, and its position variances stay high)",
+    )
+    lighthouse_lost_after_s: float = fld(
+        0.0, "s", "the base stations drop out this long after the start (simulated time), 0 = never"
+    )
+
+    # --- supervisor ---
+    motors_require_arming: bool = fld(
+        False,
+        "",
+        "firmware built with CONFIG_MOTORS_REQUIRE_ARMING (Crazyflie 2.1 Brushless, Bolt): "
+        "setpoints are zeroed and high-level commands refused until the drone is armed",
+    )
 
     # --- radio (setpoint transport) ---
     radio_latency_s: float = fld(0.0, "s", "setpoint latency PC -> drone")
     radio_jitter_s: float = fld(0.0, "s", "uniform extra latency 0..this")
     radio_loss: float = fld(0.0, "1", "fraction of streamed setpoints lost")
+    radio_downlink_pps: float = fld(
+        500.0, "1/s", "sim-server: downlink packets per second the radio link carries (0 = no limit)"
+    )
+    radio_tx_queue: int = fld(
+        200, "", "sim-server: the firmware's CRTP transmit queue; log packets beyond it are dropped"
+    )
 
     # --- ground, crash ---
     floor_z_m: float = fld(

@@ -3,6 +3,7 @@
 A CRTP packet is one header byte ``port << 4 | 0x0C | channel`` followed by up to 30 data bytes; over
 UDP each datagram is one packet. Full-state setpoints carry int16 of mm, mm/s, mm/s^2 (truncated) and
 a 32-bit "smallest three" compressed quaternion [x, y, z, w]; body rates are int16 of mrad/s.
+Supervisor (port 9), platform (13) and link (15) formats are in :mod:`magnasketch.crtp.server`.
 """
 
 from __future__ import annotations
@@ -37,9 +38,13 @@ def split_header(h: int) -> tuple[int, int]:
     return (h >> 4) & 0xF, h & 0x3
 
 
+INT16_MIN, INT16_MAX = -32768, 32767
+
+
 def _mm(v: float) -> int:
-    # cflib converts with int(v * 1000): truncation toward zero, then int16 packing
-    return int(v * 1000)
+    # cflib converts with int(v * 1000): truncation toward zero, then int16 packing (clipped
+    # here: struct would refuse a value out of range)
+    return min(max(int(v * 1000), INT16_MIN), INT16_MAX)
 
 
 def compress_quat(q_xyzw: np.ndarray) -> int:
@@ -98,5 +103,8 @@ def decode_full_state(data: bytes) -> tuple[np.ndarray, ...]:
 def quantize_full_state(
     pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, q_xyzw: np.ndarray, rates: np.ndarray
 ) -> tuple[np.ndarray, ...]:
-    """What the drone receives for a full-state setpoint (encode then decode)."""
+    """What the firmware decodes from cflib's ``send_full_state_setpoint`` for these values:
+    position, velocity, acceleration and body rates as int16 of mm, mm/s, mm/s^2 and mrad/s
+    (``int(v * 1000)``: truncated toward zero, clipped to the int16 range), the quaternion through
+    the 32-bit smallest-three compression (encode, then decode)."""
     return decode_full_state(encode_full_state(pos, vel, acc, q_xyzw, rates))

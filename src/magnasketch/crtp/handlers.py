@@ -1,28 +1,50 @@
-"""Commander ports of the virtual Crazyflie: setpoints, notify-stop, high-level commander.
+"""Commander and supervisor ports of the virtual Crazyflie: setpoints, notify-stop, high-level
+commander, arming and emergency stops.
 
-Formats (from cflib's commander.py / high_level_commander.py): legacy RPYT ``<fffH`` on port 3;
-generic commander port 7 channel 0 (stop ``<B``, full state, position ``<Bffff``), channel 1
-meta (notify-stop ``<BI``); high-level port 8 (take-off/land v2 ``<BBff?f``, go_to ``<BBBfffff``
-and v2 ``<BBBBfffff``, stop ``<BB``). World-frame values become board-frame vehicle calls here.
+Formats (from cflib's commander.py / high_level_commander.py / supervisor.py): legacy RPYT
+``<fffH`` on port 3; generic commander port 7 channel 0 (stop ``<B``, full state, position
+``<Bffff``), channel 1 meta (notify-stop ``<BI``); high-level port 8 (take-off/land v2
+``<BBff?f``: group mask, height, yaw, use-current-yaw, duration; go_to ``<BBBfffff`` and v2
+``<BBBBfffff``, stop ``<BB``), every packet answered like the firmware does: its first three bytes
+and the result (0, ``EBUSY`` when the supervisor refuses, ``ENOEXEC`` for unknown commands);
+supervisor port 9: channel 0 queries ``[cmd]`` (0x01-0x0B one bit ``[0x80|cmd, bit]``, 0x0C the
+whole ``supervisor.info`` ``[0x8C, uint16]``), channel 1 commands (arm ``[0x01, do_arm]`` ->
+``[0x81, success, is_armed]``, crash recovery ``[0x02]`` -> ``[0x82, success, recovered]``,
+emergency stop ``[0x03]``, its watchdog ``[0x04]`` -> ``[0x80|cmd]``); the localization port's
+legacy emergency stop (6, channel 1, ``[3]`` and watchdog ``[4]``). World-frame values become
+board-frame vehicle calls here.
 """
 
 from __future__ import annotations
 
+import errno
+import inspect
 import math
 import struct
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from magnasketch.crtp.codec import TYPE_FULL_STATE, TYPE_POSITION, TYPE_STOP, decode_full_state
+from magnasketch.crtp.codec import (
+    PORT_HL,
+    PORT_SUPERVISOR,
+    TYPE_FULL_STATE,
+    TYPE_POSITION,
+    TYPE_STOP,
+    decode_full_state,
+)
 from magnasketch.crtp.record import Received
+from magnasketch.crtp.toc import supervisor_info
+from magnasketch.firmware.supervisor import IS_ARMED
 
 if TYPE_CHECKING:
     from magnasketch.crtp.server import VirtualCrazyflieServer
 
 HL_SET_GROUP_MASK, HL_TAKEOFF, HL_LAND, HL_STOP, HL_GO_TO = 0, 1, 2, 3, 4
 HL_TAKEOFF_2, HL_LAND_2, HL_GO_TO_2 = 7, 8, 12
-LOC_EMERGENCY_STOP = 3
+LOC_EMERGENCY_STOP, LOC_EMERGENCY_STOP_WATCHDOG = 3, 4
+SUP_GET_STATE_BITFIELD = 0x0C
+SUP_ARM, SUP_RECOVER, SUP_EMERGENCY_STOP, SUP_EMERGENCY_STOP_WATCHDOG = 1, 2, 3, 4
 
 
 class CommandHandler:
@@ -50,8 +72,9 @@ class CommandHandler:
             elif port == 0x8 and data:
                 self._high_level(data)
             elif port == 0x6 and ch == 1 and data[:1] == bytes([LOC_EMERGENCY_STOP]):
-                self.note("emergency_stop", ())
-                self.srv.vehicle.setpoint_stop()
+                self.emergency_stop()
+            elif port == 0x6 and ch == 1 and data[:1] == bytes([LOC_EMERGENCY_STOP_WATCHDOG]):
+                self.emergency_stop_watchdog()
             else:
                 self.note("unsupported", (port, ch, *data[:4]))
 
@@ -89,41 +112,113 @@ class CommandHandler:
             self.note("unsupported", (0x7, 0, kind))
 
     def _high_level(self, data: bytes) -> None:
+        ret = self._high_level_command(data)
+        reply = bytes(data[:3]).ljust(3, b"\0") + bytes([ret & 0xFF])
+        self.srv.send(PORT_HL, 0, reply)  # the firmware answers every high-level packet
+
+    def _high_level_command(self, data: bytes) -> int:
         v, b = self.srv.vehicle, self.srv.board
         cmd = data[0]
         z0 = b.origin_m[2]
         if cmd in (HL_TAKEOFF_2, HL_LAND_2) and len(data) >= 15:
-            _, _, h, _yaw, _cur, dur = struct.unpack("<BBff?f", bytes(data[:15]))
-            self._takeoff_land(cmd == HL_TAKEOFF_2, h - z0, dur, h)
-        elif cmd in (HL_TAKEOFF, HL_LAND) and len(data) >= 10:
+            _, _, h, yaw, use_current, dur = struct.unpack("<BBff?f", bytes(data[:15]))
+            yaw_b = None if use_current else b.yaw_to_board(yaw)
+            return self._takeoff_land(cmd == HL_TAKEOFF_2, h - z0, dur, h, yaw_b)
+        if cmd in (HL_TAKEOFF, HL_LAND) and len(data) >= 10:  # removed from the firmware
             _, _, h, dur = struct.unpack("<BBff", bytes(data[:10]))
-            self._takeoff_land(cmd == HL_TAKEOFF, h - z0, dur, h)
-        elif cmd == HL_STOP:
+            return self._takeoff_land(cmd == HL_TAKEOFF, h - z0, dur, h, None)
+        if cmd == HL_STOP:
             self.note("hl_stop", ())
-            v.hl_stop()
-        elif cmd in (HL_GO_TO, HL_GO_TO_2):
+            return _ret(v.hl_stop())
+        if cmd in (HL_GO_TO, HL_GO_TO_2):
             if cmd == HL_GO_TO and len(data) >= 23:
                 _, _, rel, x, y, z, yaw, dur = struct.unpack("<BBBfffff", bytes(data[:23]))
             elif cmd == HL_GO_TO_2 and len(data) >= 24:
                 _, _, rel, _lin, x, y, z, yaw, dur = struct.unpack("<BBBBfffff", bytes(data[:24]))
             else:
                 self.note("unsupported", (0x8, cmd))
-                return
+                return errno.ENOEXEC
             self.note("hl_go_to", (x, y, z, yaw, dur, bool(rel)))
             if rel:
                 p = b.vec_to_board(np.array([x, y, z]))
             else:
                 p = b.pos_to_board(np.array([x, y, z]))
-            v.hl_go_to(float(p[0]), float(p[1]), float(p[2]), b.yaw_to_board(yaw), dur,
-                       relative=bool(rel))  # fmt: skip
-        elif cmd == HL_SET_GROUP_MASK:
+            return _ret(v.hl_go_to(float(p[0]), float(p[1]), float(p[2]), b.yaw_to_board(yaw),
+                                   dur, relative=bool(rel)))  # fmt: skip
+        if cmd == HL_SET_GROUP_MASK:
             self.note("hl_group_mask", tuple(data[1:2]))
-        else:
-            self.note("unsupported", (0x8, cmd))
+            return 0
+        self.note("unsupported", (0x8, cmd))
+        return errno.ENOEXEC
 
-    def _takeoff_land(self, takeoff: bool, h_board: float, dur: float, h_world: float) -> None:
+    def _takeoff_land(
+        self, takeoff: bool, h_board: float, dur: float, h_world: float, yaw_b: float | None
+    ) -> int:
         self.note("hl_takeoff" if takeoff else "hl_land", (h_world, dur))
-        if takeoff:
-            self.srv.vehicle.hl_takeoff(h_board, dur)
-        else:
-            self.srv.vehicle.hl_land(h_board, dur)
+        fn = self.srv.vehicle.hl_takeoff if takeoff else self.srv.vehicle.hl_land
+        if "yaw_rad" in inspect.signature(fn).parameters:
+            return _ret(fn(h_board, dur, yaw_rad=yaw_b))
+        return _ret(fn(h_board, dur))  # a vehicle that keeps its yaw (the kinematic stand-in)
+
+    # ----- supervisor -----
+    def supervisor(self, ch: int, data: bytes) -> None:
+        """One packet on the supervisor port."""
+        if not data:
+            return
+        cmd = data[0]
+        with self.srv._lock:
+            if ch == 0:
+                bits = supervisor_info(self.srv.vehicle, self.srv.airborne())
+                if cmd == SUP_GET_STATE_BITFIELD:
+                    self._sup_reply(cmd, struct.pack("<H", bits))
+                elif 0x01 <= cmd <= 0x0B:
+                    self._sup_reply(cmd, bytes([(bits >> (cmd - 1)) & 1]))
+            elif ch == 1:
+                if cmd == SUP_ARM and len(data) >= 2:
+                    self.arm(bool(data[1]))
+                elif cmd == SUP_RECOVER:
+                    self.recover()
+                elif cmd == SUP_EMERGENCY_STOP:
+                    self.emergency_stop()
+                    self._sup_reply(cmd, b"", ch=1)
+                elif cmd == SUP_EMERGENCY_STOP_WATCHDOG:
+                    self.emergency_stop_watchdog()
+                    self._sup_reply(cmd, b"", ch=1)
+                else:
+                    self.note("unsupported", (PORT_SUPERVISOR, ch, cmd))
+
+    def _sup_reply(self, cmd: int, body: bytes, ch: int = 0) -> None:
+        self.srv.send(PORT_SUPERVISOR, ch, bytes([0x80 | cmd]) + body)
+
+    def arm(self, do_arm: bool) -> None:
+        """An arming request (supervisor port, or the platform port of protocol < 12)."""
+        v = self.srv.vehicle
+        self.note("arm", (do_arm,))
+        fn = getattr(v, "arm", None)
+        ok = bool(fn(do_arm)) if fn is not None else True
+        armed = bool(supervisor_info(v, self.srv.airborne()) & IS_ARMED)
+        self._sup_reply(SUP_ARM, bytes([ok, armed]), ch=1)
+
+    def recover(self) -> None:
+        """A crash-recovery request."""
+        fn = getattr(self.srv.vehicle, "crash_recovery", None)
+        ok = bool(fn()) if fn is not None else not getattr(self.srv.vehicle, "crashed", False)
+        self.note("crash_recovery", (ok,))
+        self._sup_reply(SUP_RECOVER, bytes([1, ok]), ch=1)
+
+    def emergency_stop(self) -> None:
+        """Emergency stop: motors off, the drone locked (a vehicle without a supervisor: stop)."""
+        self.note("emergency_stop", ())
+        v = self.srv.vehicle
+        getattr(v, "emergency_stop", v.setpoint_stop)()
+
+    def emergency_stop_watchdog(self) -> None:
+        """Refresh the emergency-stop watchdog."""
+        fn = getattr(self.srv.vehicle, "emergency_stop_watchdog", None)
+        if fn is not None:
+            fn()
+
+
+def _ret(result: object) -> int:
+    """A vehicle call's result as the firmware's answer byte (None: accepted)."""
+    return int(result) if isinstance(result, int) and not isinstance(result, bool) else 0

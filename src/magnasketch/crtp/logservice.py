@@ -1,4 +1,8 @@
-"""The log and parameter services of the virtual Crazyflie (CRTP ports 5 and 2, TOC protocol v2)."""
+"""The log service of the virtual Crazyflie (CRTP port 5, TOC protocol v2).
+
+Log data packets go out through the server's transmit queue as ``log`` packets: one that finds the
+queue full is dropped and counted (``srv.log_dropped``), as the firmware's log task does.
+"""
 
 from __future__ import annotations
 
@@ -7,26 +11,16 @@ import struct
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from magnasketch.crtp.codec import MAX_DATA, PORT_LOG, PORT_PARAM
-from magnasketch.crtp.record import Received
-from magnasketch.crtp.toc import (
-    LOG_PACK,
-    LOG_VARS,
-    PARAM_PACK,
-    PARAM_RO,
-    PARAM_VARS,
-    log_values,
-    pack_value,
-    toc_crc,
-    toc_entry,
-)
+from magnasketch.crtp.codec import MAX_DATA, PORT_LOG
+from magnasketch.crtp.toc import LOG_PACK, LOG_VARS, log_values, pack_value, toc_entry, toc_reply
 
 if TYPE_CHECKING:
     from magnasketch.crtp.server import VirtualCrazyflieServer
 
-CMD_TOC_ITEM_V2, CMD_TOC_INFO_V2 = 2, 3
 LOG_CREATE, LOG_APPEND, LOG_DELETE, LOG_START, LOG_STOP, LOG_RESET = 0, 1, 2, 3, 4, 5
 LOG_CREATE_V2, LOG_APPEND_V2 = 6, 7
+MAX_CATCH_UP = 10
+"""Periods a late log block still sends (with their own timestamps) before it skips ahead."""
 
 
 @dataclass
@@ -42,19 +36,6 @@ class LogBlock:
         return sum(struct.calcsize(LOG_PACK[t]) for _, t in self.vars)
 
 
-def _toc_reply(port: int, srv: VirtualCrazyflieServer, data: bytes, entries: list[bytes]) -> None:
-    if not data:
-        return
-    if data[0] == CMD_TOC_INFO_V2:
-        names = [e.hex() for e in entries]
-        info = struct.pack("<BHIBB", CMD_TOC_INFO_V2, len(entries), toc_crc(names), 16, 128)
-        srv.send(port, 0, info)
-    elif data[0] == CMD_TOC_ITEM_V2 and len(data) >= 3:
-        idx = data[1] | (data[2] << 8)
-        if idx < len(entries):
-            srv.send(port, 0, bytes([CMD_TOC_ITEM_V2, data[1], data[2]]) + entries[idx])
-
-
 class LogService:
     """Log TOC, block create/append/start/stop/delete/reset, periodic log data."""
 
@@ -62,11 +43,12 @@ class LogService:
         self.srv = srv
         self.entries = [toc_entry(n, t) for n, t in LOG_VARS]
         self.blocks: dict[int, LogBlock] = {}
+        self.sent = 0  # log data packets the log task produced (queued, dropped or lost)
 
     def handle(self, ch: int, data: bytes) -> None:
         """One packet on the log port."""
         if ch == 0:
-            _toc_reply(PORT_LOG, self.srv, data, self.entries)
+            toc_reply(PORT_LOG, self.srv, data, self.entries)
         elif ch == 1 and data:
             self._settings(data)
 
@@ -123,7 +105,9 @@ class LogService:
                 self._reply(cmd, bid)
 
     def emit_due(self) -> None:
-        """Send every started block whose period has come (called by the simulation thread)."""
+        """Send every started block whose period has come (called by the simulation thread).
+        Each packet carries its period's own timestamp, as the firmware's log timer does; a block
+        more than ``MAX_CATCH_UP`` periods behind skips ahead (a gap the client sees as loss)."""
         srv = self.srv
         out = []
         with srv._lock:
@@ -132,61 +116,17 @@ class LogService:
             if not due:
                 return
             values = log_values(srv.vehicle, srv.board, srv.airborne())
-            ms = int(t * 1000) & 0xFFFFFF
             client = srv._client  # the blocks belong to this client, even if another connects now
             for bid, b in due:
-                payload = bytes([bid, ms & 0xFF, (ms >> 8) & 0xFF, ms >> 16])
-                for idx, fetch in b.vars:
-                    payload += pack_value(LOG_PACK[fetch], values[LOG_VARS[idx][0]])
-                out.append(payload)
-                b.next_s += b.period_s
-                if b.next_s < t:  # fell behind: do not burst
-                    b.next_s = t + b.period_s
+                if t - b.next_s > MAX_CATCH_UP * b.period_s:
+                    b.next_s = t - (t - b.next_s) % b.period_s
+                while b.next_s <= t:
+                    ms = int(round(b.next_s * 1000)) & 0xFFFFFF
+                    payload = bytes([bid, ms & 0xFF, (ms >> 8) & 0xFF, ms >> 16])
+                    for idx, fetch in b.vars:
+                        payload += pack_value(LOG_PACK[fetch], values[LOG_VARS[idx][0]])
+                    out.append(payload)
+                    b.next_s += b.period_s
         for payload in out:
-            srv.send(PORT_LOG, 2, payload, droppable=True, to=client)
-
-
-class ParamService:
-    """Parameter TOC, read and write (protocol v2: 16-bit ids)."""
-
-    def __init__(self, srv: VirtualCrazyflieServer) -> None:
-        self.srv = srv
-        self.entries = [
-            toc_entry(p.name, p.ctype | (PARAM_RO if p.readonly else 0)) for p in PARAM_VARS
-        ]
-        self.values = {"sim.virtual": 1.0}
-
-    def value(self, i: int) -> float:
-        p = PARAM_VARS[i]
-        if p.vehicle:
-            try:
-                return float(self.srv.vehicle.get_param(p.name))
-            except (KeyError, AttributeError):
-                return self.values.get(p.name, 0.0)
-        return self.values.get(p.name, 0.0)
-
-    def handle(self, ch: int, data: bytes) -> None:
-        """One packet on the parameter port."""
-        srv = self.srv
-        if ch == 0:
-            _toc_reply(PORT_PARAM, srv, data, self.entries)
-            return
-        if len(data) < 2:
-            return
-        idx = data[0] | (data[1] << 8)
-        if idx >= len(PARAM_VARS):
-            return
-        p = PARAM_VARS[idx]
-        pack = PARAM_PACK[p.ctype]
-        with srv._lock:
-            if ch == 1:  # read: id, status, value
-                srv.send(PORT_PARAM, 1, data[:2] + b"\0" + pack_value(pack, self.value(idx)))
-            elif ch == 2 and not p.readonly:  # write: id, value; answered with the new value
-                (v,) = struct.unpack(pack, bytes(data[2 : 2 + struct.calcsize(pack)]))
-                if p.vehicle:
-                    srv.vehicle.set_param(p.name, v)
-                self.values[p.name] = float(v)
-                srv.record.add(
-                    Received(srv.sim_time(), "param", (p.name, float(v)), srv.airborne())
-                )
-                srv.send(PORT_PARAM, 2, data[:2] + pack_value(pack, self.value(idx)))
+            self.sent += 1
+            srv.send(PORT_LOG, 2, payload, droppable=True, to=client, log=True)

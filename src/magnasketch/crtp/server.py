@@ -1,12 +1,21 @@
 """``sim-server``: a virtual Crazyflie that stock cflib connects to at ``udp://HOST:PORT``.
 
 One UDP datagram is one CRTP packet (header byte + up to 30 bytes), as cflib's UDP driver expects.
-A receive thread answers the link, platform, log, parameter and memory services and feeds the
-commander ports to the vehicle; a simulation thread advances the vehicle in real time and streams
-the started log blocks. Commands arrive in the positioning (world) frame and are turned into the
-vehicle's board frame with the server's :class:`BoardPose`. Every command is kept in
-:attr:`VirtualCrazyflieServer.record`. Faults for tests: ``drop`` (probability of losing a streamed
-setpoint or log packet), ``delay_s`` (latency added each way), :meth:`kill` (go silent at once).
+A receive thread answers the link, platform, log, parameter, memory and supervisor services and
+feeds the commander ports to the vehicle; a simulation thread advances the vehicle in real time and
+streams the started log blocks. Everything the drone sends goes through its transmit queue and the
+radio's downlink rate (:mod:`magnasketch.crtp.downlink`; log packets beyond the queue are dropped,
+:attr:`VirtualCrazyflieServer.log_dropped`). Commands arrive in the positioning (world) frame and
+are turned into the vehicle's board frame with the server's :class:`BoardPose`. Every command is
+kept in :attr:`VirtualCrazyflieServer.record`. Faults for tests: ``drop`` (probability of losing a
+streamed setpoint or log packet), ``delay_s`` (latency added each way), :meth:`kill` (go silent at
+once).
+
+Protocol version 12 (``CRTP_PROTOCOL_VERSION``): cflib then uses the supervisor port (9) for
+arming, crash recovery and emergency stops; the older platform-port arming ``[0x01, do_arm]`` is
+accepted too. The bootloader commands cflib's ``PowerSwitch`` sends on the link port (channel 3,
+``[0xFE, cmd, ...]``: reset to firmware, system off / on) reboot the vehicle (``reboot()``, if it
+has one): supervisor unlocked, log blocks gone, parameters back to their defaults and stored values.
 """
 
 from __future__ import annotations
@@ -20,6 +29,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from magnasketch.config.sim import SimConfig
 from magnasketch.crtp.codec import (
     PORT_GENERIC,
     PORT_HL,
@@ -28,22 +38,32 @@ from magnasketch.crtp.codec import (
     PORT_MEM,
     PORT_PARAM,
     PORT_PLATFORM,
+    PORT_SUPERVISOR,
     header,
     split_header,
 )
+from magnasketch.crtp.downlink import Downlink
 from magnasketch.crtp.handlers import CommandHandler
-from magnasketch.crtp.logservice import LogService, ParamService
+from magnasketch.crtp.logservice import LogService
+from magnasketch.crtp.paramservice import ParamService
 from magnasketch.crtp.record import CommandRecord
 from magnasketch.flight.board import BoardPose
 
 DEFAULT_PORT = 19850
-PROTOCOL_VERSION = 10
+PROTOCOL_VERSION = 12
 AIRBORNE_M = 0.003
 _MAGIC = b"Bitcraze Crazyflie"
+PLATFORM_REQUEST_ARMING, PLATFORM_REQUEST_CRASH_RECOVERY = 1, 2
+BOOTLOADER_MAGIC = 0xFE
+BOOTLOADER_RESET, BOOTLOADER_SYSOFF, BOOTLOADER_SYSON = 0xF0, 0x02, 0x03
 
 
 class VirtualCrazyflieServer:
-    """Serve ``vehicle`` (a VirtualCrazyflie or the stand-in) over CRTP/UDP. Use as a context manager."""
+    """Serve ``vehicle`` (a VirtualCrazyflie or the stand-in) over CRTP/UDP. Use as a context manager.
+
+    ``downlink_pps`` / ``tx_queue`` default to the vehicle's ``sim.radio_downlink_pps`` and
+    ``sim.radio_tx_queue`` (the stock values for a vehicle without a config).
+    """
 
     def __init__(
         self,
@@ -57,6 +77,8 @@ class VirtualCrazyflieServer:
         seed: int = 0,
         step_s: float = 0.002,
         out_dir: str | Path | None = None,
+        downlink_pps: float | None = None,
+        tx_queue: int | None = None,
     ) -> None:
         self.vehicle = vehicle
         self.board = board or BoardPose()
@@ -82,6 +104,17 @@ class VirtualCrazyflieServer:
         self.packets_out = 0
         self.dropped = 0
         self._was_airborne = False
+        sc = getattr(getattr(vehicle, "cfg", None), "sim", None) or SimConfig()
+        self.downlink = Downlink(
+            sc.radio_downlink_pps if downlink_pps is None else downlink_pps,
+            sc.radio_tx_queue if tx_queue is None else tx_queue,
+            self._transmit,
+        )
+
+    @property
+    def log_dropped(self) -> int:
+        """Log packets dropped because the transmit queue was full."""
+        return self.downlink.log_dropped
 
     @property
     def uri(self) -> str:
@@ -93,6 +126,7 @@ class VirtualCrazyflieServer:
         """Start the receive and simulation threads; returns self."""
         self._running.set()
         self._wall0 = time.monotonic() - float(self.vehicle.t)
+        self.downlink.start()
         for fn, name in ((self._rx_loop, "crtp-rx"), (self._sim_loop, "crtp-sim")):
             th = threading.Thread(target=fn, name=name, daemon=True)
             th.start()
@@ -113,6 +147,7 @@ class VirtualCrazyflieServer:
         for th in self._threads:
             th.join(timeout=2.0)
         self._threads = []
+        self.downlink.stop()
         self._sock.close()
 
     def __enter__(self) -> VirtualCrazyflieServer:
@@ -165,13 +200,18 @@ class VirtualCrazyflieServer:
         data: bytes,
         droppable: bool = False,
         to: tuple[str, int] | None = None,
+        log: bool = False,
     ) -> None:
-        """Send one packet to the client (after the configured delay; maybe dropped)."""
+        """Queue one packet for the client (``log``: dropped if the transmit queue is full;
+        ``droppable``: may be lost to the ``drop`` fault)."""
         if droppable and self.drop > 0 and self._rng.random() < self.drop:
             self.dropped += 1
             return
         pkt = bytes([header(port, channel)]) + bytes(data)
-        addr = to or self._client
+        self.downlink.put(pkt, to or self._client, log=log)
+
+    def _transmit(self, pkt: bytes, addr: tuple[str, int] | None) -> None:
+        """The radio carries one packet (after the configured delay)."""
         if self.delay_s > 0:
             self._schedule(self.delay_s, lambda: self._sendto(pkt, addr))
         else:
@@ -243,7 +283,7 @@ class VirtualCrazyflieServer:
 
     # ----- dispatch -----
     def _handle(self, pkt: bytes) -> None:
-        if pkt == b"\xff":  # cflib's scan probe
+        if pkt == b"\xff":  # cflib's scan probe, answered by the radio chip, not the firmware
             self._sendto(b"\xff")
             return
         port, ch = split_header(pkt[0])
@@ -259,7 +299,9 @@ class VirtualCrazyflieServer:
         elif port == PORT_MEM:
             if ch == 0 and data[:1] == b"\x01":  # number of memories: none
                 self.send(PORT_MEM, 0, bytes([1, 0]))
-        elif port in (PORT_GENERIC, PORT_HL) or port in (0x3, 0x6, 0x9):
+        elif port == PORT_SUPERVISOR:
+            self.commands.supervisor(ch, data)
+        elif port in (PORT_GENERIC, PORT_HL) or port in (0x3, 0x6):
             self.commands.handle(port, ch, data)
 
     def _link(self, ch: int, data: bytes) -> None:
@@ -267,11 +309,32 @@ class VirtualCrazyflieServer:
             self.send(PORT_LINK, 0, data)
         elif ch == 1:  # source: identify as a Crazyflie so cflib asks for the protocol version
             self.send(PORT_LINK, 1, _MAGIC)
+        elif ch == 3 and len(data) >= 2 and data[0] == BOOTLOADER_MAGIC:
+            self._bootloader(data[1], bytes(data[2:]))
+
+    def _bootloader(self, cmd: int, args: bytes) -> None:
+        """cflib's ``PowerSwitch`` (it waits for any answer): reset and power cycle reboot."""
+        self.send(PORT_LINK, 3, bytes([BOOTLOADER_MAGIC, cmd]))
+        if cmd in (BOOTLOADER_RESET, BOOTLOADER_SYSON):
+            self.commands.note("reboot", (cmd, *args))
+            self.reboot()
+
+    def reboot(self) -> None:
+        """The drone restarts: the vehicle reboots (if it can) and its log blocks are gone."""
+        with self._lock:
+            fn = getattr(self.vehicle, "reboot", None)
+            if fn is not None:
+                fn()
+            self.log.blocks.clear()
 
     def _platform(self, ch: int, data: bytes) -> None:
         if ch == 1 and data[:1] == b"\x00":
             self.send(PORT_PLATFORM, 1, bytes([0, PROTOCOL_VERSION]))
         elif ch == 1 and data[:1] == b"\x01":
             self.send(PORT_PLATFORM, 1, b"\x01magnasketch-sim")
+        elif ch == 0 and len(data) >= 2 and data[0] == PLATFORM_REQUEST_ARMING:
+            self.commands.arm(bool(data[1]))  # protocol < 12: arming on the platform port
+        elif ch == 0 and data[:1] == bytes([PLATFORM_REQUEST_CRASH_RECOVERY]):
+            self.commands.recover()
         elif ch == 0 and data:
             self.commands.note("platform", tuple(data))

@@ -2,7 +2,9 @@
 
 Log variables are read from the vehicle's telemetry, converted from the board frame to the world
 (positioning) frame the way a real drone reports them. Type ids follow cflib's tables
-(log: 0x01 uint8, 0x02 uint16, 0x07 float; param: 0x08 uint8, 0x06 float, 0x40 read-only flag).
+(log: 0x01 uint8, 0x02 uint16, 0x07 float; param: 0x08 uint8, 0x09 uint16, 0x06 float, flags 0x40
+read-only and 0x10 extended type, which cflib then asks for: persistent). The parameters are the
+firmware's (:data:`magnasketch.firmware.params.PARAM_SPECS`) and ``sim.virtual``.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from magnasketch.firmware.params import PARAM_SPECS
+from magnasketch.firmware.supervisor import AUTO_ARM, CAN_BE_ARMED, CAN_FLY, IS_ARMED, IS_FLYING
 from magnasketch.flight.board import BoardPose
 
 LOG_FLOAT, LOG_UINT16, LOG_UINT8, LOG_FP16 = 0x07, 0x02, 0x01, 0x08
@@ -26,6 +30,10 @@ LOG_VARS: list[tuple[str, int]] = [
     *((f"stateEstimate.{a}", LOG_FLOAT) for a in ("qx", "qy", "qz", "qw")),
     *((f"stabilizer.{a}", LOG_FLOAT) for a in ("roll", "pitch", "yaw")),
     *((f"kalman.varP{a}", LOG_FLOAT) for a in ("X", "Y", "Z")),
+    *((f"kalman.var{a}", LOG_FLOAT) for a in ("X", "Y", "Z")),
+    ("lighthouse.status", LOG_UINT8),
+    ("lighthouse.bsActive", LOG_UINT16),
+    ("supervisor.info", LOG_UINT16),
     ("pm.vbat", LOG_FLOAT),
     *((f"motor.m{i}", LOG_UINT16) for i in (1, 2, 3, 4)),
     ("sim.airborne", LOG_UINT8),
@@ -37,28 +45,71 @@ LOG_VARS: list[tuple[str, int]] = [
 ]
 """Stock firmware variables, then ``sim.*``: ground truth only a virtual drone can report."""
 
-PARAM_UINT8, PARAM_FLOAT, PARAM_RO = 0x08, 0x06, 0x40
+PARAM_UINT8, PARAM_UINT16, PARAM_FLOAT, PARAM_RO, PARAM_EXTENDED = 0x08, 0x09, 0x06, 0x40, 0x10
 PARAM_PACK = {0x08: "<B", 0x09: "<H", 0x0A: "<L", 0x00: "<b", 0x01: "<h", 0x02: "<i",
               0x06: "<f", 0x07: "<d", 0x05: "<e"}  # fmt: skip
+PARAM_CTYPE = {"uint8": PARAM_UINT8, "uint16": PARAM_UINT16, "uint32": 0x0A, "float": PARAM_FLOAT}
+EXTENDED_PERSISTENT = 0x01
+"""The extended type of a persistent parameter (cflib's ``ParamTocElement.EXTENDED_PERSISTENT``)."""
 
 
 @dataclass(frozen=True)
 class ParamVar:
-    """A parameter: name ``group.name``, cflib type id, read-only, and whether the vehicle owns it."""
+    """A parameter: ``group.name``, cflib type id, read-only, whether the vehicle owns it, and
+    whether it is persistent (announced with the extended-type flag)."""
 
     name: str
     ctype: int
     readonly: bool = False
     vehicle: bool = True
+    persistent: bool = False
+
+    @property
+    def type_byte(self) -> int:
+        """The TOC item's type byte: type id and flags."""
+        return (
+            self.ctype
+            | (PARAM_RO if self.readonly else 0)
+            | (PARAM_EXTENDED if self.persistent else 0)
+        )
 
 
 PARAM_VARS: list[ParamVar] = [
-    ParamVar("stabilizer.controller", PARAM_UINT8),
-    ParamVar("commander.enHighLevel", PARAM_UINT8),
-    ParamVar("kalman.resetEstimation", PARAM_UINT8),
-    ParamVar("posCtlPid.thrustBase", 0x09),  # uint16
+    *(ParamVar(p.name, PARAM_CTYPE[p.ctype], p.readonly, True, p.persistent) for p in PARAM_SPECS),
     ParamVar("sim.virtual", PARAM_UINT8, readonly=True, vehicle=False),
 ]
+"""The firmware's parameters, then ``sim.virtual`` (1: the drone is the simulator)."""
+
+STANDIN_SUPERVISOR_INFO = CAN_BE_ARMED | IS_ARMED | AUTO_ARM | CAN_FLY
+"""``supervisor.info`` of a vehicle without a supervisor (the kinematic stand-in), on the ground;
+``is flying`` is added while it is airborne."""
+LH_STATUS_DEFAULT, LH_BS_ACTIVE_DEFAULT = 2, 0b11
+"""Lighthouse deck status (2: estimating) and active base stations when the vehicle reports none."""
+
+
+def supervisor_info(vehicle: Any, airborne: bool) -> int:
+    """``supervisor.info`` of ``vehicle`` (a fixed "ready" value if it has no supervisor)."""
+    fn = getattr(vehicle, "supervisor_info", None)
+    if fn is not None:
+        return int(fn())
+    return STANDIN_SUPERVISOR_INFO | (IS_FLYING if airborne else 0)
+
+
+CMD_TOC_ITEM_V2, CMD_TOC_INFO_V2 = 2, 3
+
+
+def toc_reply(port: int, srv: Any, data: bytes, entries: list[bytes]) -> None:
+    """Answer a TOC request (v2: info, or one item by its 16-bit id) on ``port`` channel 0."""
+    if not data:
+        return
+    if data[0] == CMD_TOC_INFO_V2:
+        names = [e.hex() for e in entries]
+        info = struct.pack("<BHIBB", CMD_TOC_INFO_V2, len(entries), toc_crc(names), 16, 128)
+        srv.send(port, 0, info)
+    elif data[0] == CMD_TOC_ITEM_V2 and len(data) >= 3:
+        idx = data[1] | (data[2] << 8)
+        if idx < len(entries):
+            srv.send(port, 0, bytes([CMD_TOC_ITEM_V2, data[1], data[2]]) + entries[idx])
 
 
 def toc_crc(names: list[str]) -> int:
@@ -105,6 +156,10 @@ def log_values(vehicle: Any, board: BoardPose, airborne: bool) -> dict[str, floa
     }  # fmt: skip
     for a in "XYZ":
         out[f"kalman.varP{a}"] = e.get(f"kalman.varP{a}", 0.0)
+        out[f"kalman.var{a}"] = e.get(f"kalman.var{a}", out[f"kalman.varP{a}"])
+    out["lighthouse.status"] = e.get("lighthouse.status", LH_STATUS_DEFAULT)
+    out["lighthouse.bsActive"] = e.get("lighthouse.bsActive", LH_BS_ACTIVE_DEFAULT)
+    out["supervisor.info"] = supervisor_info(vehicle, airborne)
     out.update(_truth(vehicle, board))
     for i in range(4):
         out[f"motor.m{i + 1}"] = motors[i]

@@ -2,16 +2,20 @@
 
 - One setpoint slot with a timestamp and the priority of whoever wrote it: disabled 0, high-level
   commander 1, streamed low-level (CRTP) 2. A write is accepted if its priority is at least the
-  current one; an accepted low-level setpoint stops the high-level planner.
+  current one; an accepted low-level setpoint stops (disables) the high-level planner.
 - ``notify_setpoint_stop(remain_valid_ms)`` relaxes the priority so the high-level commander can
   take over, tells it the current state estimate, and ages the last low-level setpoint so that the
   watchdog's shut-down comes ``remain_valid_ms`` later.
 - Watchdog on the setpoint's age: over 500 ms -> level out (x/y disabled, roll = pitch = 0, yaw
   rate 0, z kept) and the priority drops to disabled; over 2 s -> the null setpoint (motors off).
 - The high-level commander writes its planner's setpoint every 10 ms while it has a plan; a
-  stopped planner writes the null setpoint.
+  stopped planner writes the null setpoint (``crtpCommanderHighLevelGetSetpoint``); a planner
+  disabled by a low-level setpoint writes nothing until its next command (or a stop).
 - A watchdog shut-down of a drone that was being commanded to fly locks the commander (the
   firmware's supervisor): motors stay off and every later command is ignored until a reboot.
+  With ``lock_on_watchdog=False`` the commander only reports the shut-down (``wdt_shutdown``) and
+  leaves the decision to a supervisor (:mod:`magnasketch.firmware.supervisor`), which sets
+  ``locked``.
 """
 
 from __future__ import annotations
@@ -72,7 +76,9 @@ class Setpoint:
 class Commander:
     """The commander of one drone, stepped at 100 Hz by the vehicle."""
 
-    def __init__(self) -> None:
+    def __init__(self, lock_on_watchdog: bool = True) -> None:
+        self.lock_on_watchdog = lock_on_watchdog
+        self.wdt_shutdown = False
         self.planner = Planner()
         self.slot = Setpoint(NULL)
         self.stamp = 0.0
@@ -85,7 +91,7 @@ class Commander:
         if PRIO_CRTP < self.priority or self.locked:
             return False
         self.slot, self.stamp, self.priority = sp, t, PRIO_CRTP
-        self.planner.stop()
+        self.planner.disable()
         return True
 
     def notify_setpoint_stop(self, remain_valid_ms: float, t: float) -> None:
@@ -104,22 +110,23 @@ class Commander:
 
     def step(self, t: float) -> Setpoint:
         """The high-level commander's write, then the watchdog; returns the effective setpoint."""
+        self.wdt_shutdown = False
         if self.locked:
             return Setpoint(NULL)
-        if self.priority <= PRIO_HIGHLEVEL:
+        if self.priority <= PRIO_HIGHLEVEL and not self.planner.disabled:
             ev = self.planner.evaluate(t)
-            active = ev is not None
-            if active or self.priority == PRIO_HIGHLEVEL or self.slot.kind == HIGHLEVEL:
-                if ev is None:
-                    sp = Setpoint(NULL)
-                else:
-                    sp = Setpoint(HIGHLEVEL, ev[0], ev[1], ev[2], ev[3])
-                self.slot, self.stamp, self.priority = sp, t, PRIO_HIGHLEVEL
+            if ev is None:
+                sp = Setpoint(NULL)
+            else:
+                sp = Setpoint(HIGHLEVEL, ev[0], ev[1], ev[2], ev[3])
+            self.slot, self.stamp, self.priority = sp, t, PRIO_HIGHLEVEL
         age = t - self.stamp
         if age > WDT_SHUTDOWN_S:
             if not self.slot.is_null:
-                self.locked = True
-                self.planner.stop()
+                self.wdt_shutdown = True
+                if self.lock_on_watchdog:
+                    self.locked = True
+                    self.planner.stop()
             return Setpoint(NULL)
         if age > WDT_STABILIZE_S:
             self.priority = PRIO_DISABLE

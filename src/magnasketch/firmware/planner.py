@@ -5,9 +5,13 @@ from the start state (position, velocity, acceleration, zero jerk) to the goal a
 velocity, acceleration and jerk). The start is the planner's own current setpoint while it is
 flying, else the last known state estimate (what the firmware is told when the low-level commander
 hands back priority). ``start_trajectory`` runs an uploaded piecewise polynomial instead (each
-piece a duration and (4, 8) coefficients). Take-off starts from the estimate and is refused while
-flying; after a landing finishes the planner stops, and a stopped planner asks for motors off.
-World frame, m, s, rad.
+piece a duration and (4, 8) coefficients). Take-off (from the estimate, at rest) and landing go
+straight up or down and turn to the commanded yaw by the shortest way, or keep the current yaw
+(``useCurrentYaw``: ``yaw_rad=None``). (The firmware's ``plan_takeoff_or_landing`` also starts a
+landing at rest; here a landing keeps the start's velocity and acceleration, like go_to.)
+Take-off is refused while flying, landing while landing; after a landing finishes the planner
+stops, and a stopped planner asks for motors off. A low-level setpoint *disables* the planner
+(stopped, and the commander stops listening to it until its next command). World frame, m, s, rad.
 """
 
 from __future__ import annotations
@@ -60,16 +64,24 @@ class Planner:
         self._t0 = 0.0
         self._T = 0.0
         self._known = (np.zeros(3), np.zeros(3), 0.0)  # last known pos, vel, yaw
+        self._t_end: float | None = None  # end of the last plan (kept after a stop)
+        self.disabled = False
 
     def tell_state(self, pos: np.ndarray, vel: np.ndarray, yaw_rad: float) -> None:
         """Remember the state estimate (the start of the next plan when not flying)."""
         self._known = (np.asarray(pos, float).copy(), np.asarray(vel, float).copy(), yaw_rad)
 
     def stop(self) -> None:
-        """Stop: the planner then outputs 'motors off' until its next command."""
+        """Stop (also a disabled planner): it then outputs 'motors off' until its next command."""
         self.state = IDLE
         self._coef = None
         self._pieces = []
+        self.disabled = False
+
+    def disable(self) -> None:
+        """Stopped by a low-level setpoint: not producing setpoints until its next command."""
+        self.stop()
+        self.disabled = True
 
     def _start(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         if self.state != IDLE and self._coef is not None:
@@ -96,6 +108,8 @@ class Planner:
         )
         self._pieces = []
         self._t0, self._T = t, T
+        self._t_end = t + T
+        self.disabled = False
 
     def start_trajectory(self, pieces: list[tuple[float, np.ndarray]], t: float) -> bool:
         """Run an uploaded trajectory from its own start (absolute); then hold its end."""
@@ -104,24 +118,35 @@ class Planner:
         self._pieces = [(float(d), np.asarray(c, float)) for d, c in pieces]
         self._coef = self._pieces[0][1]
         self._t0, self._T = t, sum(d for d, _ in self._pieces)
+        self._t_end = t + self._T
+        self.disabled = False
         self.state = FLYING
         return True
 
-    def takeoff(self, height_m: float, duration_s: float, t: float, yaw_rad: float = 0.0) -> bool:
-        """Rise from the estimate to ``height_m`` (absolute z). Refused (False) while flying."""
+    def takeoff(
+        self, height_m: float, duration_s: float, t: float, yaw_rad: float | None = 0.0
+    ) -> bool:
+        """Rise from the estimate to ``height_m`` (absolute z), turning to ``yaw_rad`` (None: keep
+        the current yaw). Refused (False) while flying."""
         if self.state != IDLE:
             return False
         pos, _, yaw = self._known
+        goal_yaw = yaw if yaw_rad is None else float(yaw_rad)
         start = (pos.copy(), np.zeros(3), np.zeros(3), yaw)
-        self._plan(t, start, np.array([pos[0], pos[1], height_m]), yaw, duration_s)
+        self._plan(t, start, np.array([pos[0], pos[1], height_m]), goal_yaw, duration_s)
         self.state = FLYING
         return True
 
-    def land(self, height_m: float, duration_s: float, t: float) -> bool:
-        """Descend to ``height_m`` (absolute z) in ``duration_s``, then stop (motors off)."""
+    def land(
+        self, height_m: float, duration_s: float, t: float, yaw_rad: float | None = 0.0
+    ) -> bool:
+        """Descend to ``height_m`` (absolute z) in ``duration_s``, turning to ``yaw_rad`` (None:
+        keep the current yaw), then stop (motors off). Refused (False) while landing."""
+        if self.state == LANDING:
+            return False
         start = self._start(t)
-        goal = np.array([start[0][0], start[0][1], height_m])
-        self._plan(t, start, goal, start[3], duration_s)
+        goal_yaw = start[3] if yaw_rad is None else float(yaw_rad)
+        self._plan(t, start, np.array([start[0][0], start[0][1], height_m]), goal_yaw, duration_s)
         self.state = LANDING
         return True
 
@@ -174,3 +199,8 @@ class Planner:
     def finished(self, t: float) -> bool:
         """True when the current plan's duration has passed (or nothing is planned)."""
         return self._coef is None or t - self._t0 >= self._T
+
+    def trajectory_finished(self, t: float) -> bool:
+        """The firmware's "trajectory finished": the last plan's end has passed (still true after
+        a stop; false before the first plan)."""
+        return self._t_end is not None and t >= self._t_end

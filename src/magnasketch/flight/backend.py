@@ -24,10 +24,17 @@ class Telemetry:
     vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
     quat_xyzw: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
     var: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
+    """Kalman position variances ``kalman.varX/varY/varZ`` (m^2; NaN: not reported)."""
     vbat: float = math.nan
     motors: np.ndarray = field(default_factory=lambda: np.full(4, math.nan))
     truth: dict[str, float] | None = None
     """Virtual drone only, board frame: FLIGHTLOG_HEADER names true_*, tip_*, normal_force_N, ink."""
+    lh_status: float = math.nan
+    """``lighthouse.status``: 0 not receiving, 1 data missing, 2 estimating (NaN: no deck)."""
+    lh_active: float = math.nan
+    """``lighthouse.bsActive``: bitmap of the base stations in use (NaN: no Lighthouse deck)."""
+    supervisor: float = math.nan
+    """``supervisor.info`` bitfield (:mod:`magnasketch.flight.supervisor`; NaN: not reported)."""
 
 
 class LinkLost(Exception):
@@ -61,6 +68,18 @@ class Backend(Protocol):
     def set_param(self, name: str, value: float) -> None:
         """Set a firmware parameter."""
 
+    def get_param(self, name: str) -> float | None:
+        """A firmware parameter's current value, or None if the drone has no such parameter."""
+
+    def supervisor_info(self) -> int | None:
+        """The supervisor's state bitfield now, or None if the firmware does not report one."""
+
+    def arm(self, do_arm: bool) -> None:
+        """Ask the supervisor to arm (or disarm) the motors."""
+
+    def dropped_log_packets(self) -> int:
+        """Log packets known to have been lost on the way so far (0 where there is no link)."""
+
     def send_full_state(
         self,
         pos: np.ndarray,
@@ -74,17 +93,18 @@ class Backend(Protocol):
     def notify_setpoint_stop(self, remain_valid_ms: int) -> None:
         """Hand priority from low-level setpoints back to the high-level commander."""
 
-    def hl_takeoff(self, z_m: float, duration_s: float) -> None:
-        """High-level take-off to the board-frame height ``z_m``."""
-
     def hl_land(self, z_m: float, duration_s: float) -> None:
-        """High-level landing to the board-frame height ``z_m`` (motors stop at the end)."""
-
-    def hl_go_to(self, pos: np.ndarray, yaw_rad: float, duration_s: float) -> None:
-        """High-level move to a board-frame point."""
+        """High-level landing to the board-frame height ``z_m``, keeping the current yaw (motors
+        stop at the end): the last resort when the link breaks."""
 
     def hl_stop(self) -> None:
         """Stop the high-level commander (motors off): only ever sent on the ground."""
+
+    def can_upload(self) -> bool:
+        """True if :meth:`start_uploaded` can run a drawing on the high-level commander."""
+
+    def start_uploaded(self, pieces: list) -> None:
+        """Upload piecewise polynomials (board frame) and start them (simulated drones only)."""
 
     def log_row(
         self, mode: int, t_s: float, sp_pos: np.ndarray, sp_vel: np.ndarray, tel: Telemetry | None

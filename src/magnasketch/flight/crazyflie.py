@@ -3,8 +3,11 @@
 Setpoints and high-level commands are converted from the board frame to the positioning frame here
 (with :class:`BoardPose`), estimates back. Full-state setpoints go out as cflib sends them: int16 of
 mm, mm/s, mm/s^2, the quaternion [qx, qy, qz, qw] (scalar last), body rates in rad/s (the firmware
-decodes the int16 as mrad/s). Telemetry arrives in four 10 ms log blocks. The link is never closed
-with cflib's ``close_link()`` alone, because that sends a zero-thrust setpoint.
+decodes the int16 as mrad/s); values are rounded first (:mod:`magnasketch.flight.rounding`), since
+cflib truncates. Telemetry: position, velocity and attitude at 100 Hz; variances, battery, motors,
+Lighthouse and supervisor state at 10 Hz (the radio carries one downlink packet per transaction);
+log packets lost on the way are counted from the blocks' timestamps. The link is never closed with
+cflib's ``close_link()`` alone, because that sends a zero-thrust setpoint.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from magnasketch.errors import UserError
 from magnasketch.flight.backend import Telemetry, telemetry_row
 from magnasketch.flight.board import BoardPose
 from magnasketch.flight.pacing import sleep_until
+from magnasketch.flight.rounding import cflib_values
 
 OPTIONAL_PARAMS = ("commander.enHighLevel",)
 """Parameters newer firmware dropped (the high-level commander is always on there)."""
@@ -31,18 +35,23 @@ OPTIONAL_PARAMS = ("commander.enHighLevel",)
 SWITCH_INTERVAL_S = 0.0005
 """Python thread switch interval (s) while connected."""
 
-LOG_BLOCKS: list[list[str]] = [
-    [f"stateEstimate.{a}" for a in ("x", "y", "z", "vx", "vy", "vz")],
-    [*(f"stateEstimate.{a}" for a in ("qx", "qy", "qz", "qw")), "pm.vbat"],
-    [f"kalman.varP{a}" for a in "XYZ"],
-    [f"motor.m{i}" for i in (1, 2, 3, 4)],
+LOG_BLOCKS: list[tuple[int, list[str]]] = [
+    (10, [f"stateEstimate.{a}" for a in ("x", "y", "z", "vx", "vy", "vz")]),
+    (10, [f"stateEstimate.{a}" for a in ("qx", "qy", "qz", "qw")]),
+    (100, [*(f"kalman.var{a}" for a in "XYZ"), "pm.vbat", *(f"motor.m{i}" for i in (1, 2, 3, 4))]),
 ]
-"""Variables logged, one cflib LogConfig each (<= 26 bytes per block)."""
+"""(period ms, variables) per cflib LogConfig (<= 26 bytes per block)."""
 
-SIM_BLOCKS: list[list[str]] = [
-    ["sim.tipX", "sim.tipY", "sim.tipZ", "sim.normalF", "sim.ink"],
-    ["sim.trueX", "sim.trueY", "sim.trueZ", "sim.trueQw", "sim.trueQx", "sim.trueQy", "sim.trueQz"],
-]
+OPTIONAL_BLOCK: tuple[int, list[str]] = (
+    100, ["lighthouse.status", "lighthouse.bsActive", "supervisor.info"]
+)
+"""Logged where the firmware has them (Lighthouse deck, supervisor): each variable if present."""
+
+SIM_BLOCKS: list[tuple[int, list[str]]] = [
+    (10, ["sim.tipX", "sim.tipY", "sim.tipZ", "sim.normalF", "sim.ink"]),
+    (10, ["sim.trueX", "sim.trueY", "sim.trueZ", "sim.trueQw", "sim.trueQx", "sim.trueQy",
+          "sim.trueQz"]),
+]  # fmt: skip
 """Ground truth a virtual drone (``sim-server``) also reports: stylus tip, contact, true pose."""
 
 
@@ -68,6 +77,9 @@ class CflibBackend:
         self._logs: list[Any] = []
         self._switch: float | None = None
         self._rt = False
+        self._last_ts: dict[str, int] = {}
+        self._dropped = 0
+        self._log_names: set[str] = set()
 
     # ----- link -----
     def connect(self) -> None:
@@ -124,17 +136,24 @@ class CflibBackend:
     def _start_logs(self) -> None:
         from cflib.crazyflie.log import LogConfig
 
-        for i, names in enumerate(LOG_BLOCKS + (SIM_BLOCKS if self.virtual else [])):
-            lc = LogConfig(name=f"magnasketch{i}", period_in_ms=10)
+        toc = self.cf.log.toc.toc
+        have = {f"{g}.{n}" for g, d in toc.items() for n in d}
+        period, names = OPTIONAL_BLOCK
+        blocks = [*LOG_BLOCKS, (period, [n for n in names if n in have])]
+        for i, (period_ms, names) in enumerate(blocks + (SIM_BLOCKS if self.virtual else [])):
+            if not names:
+                continue
+            lc = LogConfig(name=f"magnasketch{i}", period_in_ms=period_ms)
             for n in names:
                 lc.add_variable(n)
             try:
                 self.cf.log.add_config(lc)
             except (KeyError, AttributeError) as e:
-                raise UserError(f"the drone cannot log {names}: {e}") from None
+                raise UserError(f"the drone cannot log {names}: {e}; update its firmware") from None
             lc.data_received_cb.add_callback(self._on_log)
             lc.start()
             self._logs.append(lc)
+            self._log_names.update(names)
 
     def _on_log(self, ts: int, data: dict[str, float], lc: Any) -> None:
         now = time.monotonic()
@@ -142,6 +161,16 @@ class CflibBackend:
             self._vals.update(data)
             if "stateEstimate.x" in data:
                 self._t_pos = now
+            last = self._last_ts.get(lc.name)
+            self._last_ts[lc.name] = ts
+            if last is not None:
+                gap = (ts - last) & 0xFFFFFF  # the firmware's 24-bit ms tick wraps
+                self._dropped += max(0, int(round(gap / lc.period_in_ms)) - 1)
+
+    def dropped_log_packets(self) -> int:
+        """Log packets missing from the blocks' timestamp sequence so far."""
+        with self._lock:
+            return self._dropped
 
     def _on_lost(self, uri: str, m: str) -> None:
         self._link_err = f"connection to {uri} lost: {str(m).splitlines()[0] if m else ''}"
@@ -203,10 +232,13 @@ class CflibBackend:
             pos=pos_b,
             vel=self.board.vec_to_board(vel, at_board=pos_b),
             quat_xyzw=self.board.quat_to_board(q),
-            var=np.array([g(f"kalman.varP{a}", math.nan) for a in "XYZ"], float),
+            var=np.array([g(f"kalman.var{a}", math.nan) for a in "XYZ"], float),
             vbat=float(g("pm.vbat", math.nan)),
             motors=np.array([g(f"motor.m{i}", math.nan) for i in (1, 2, 3, 4)], float) / 65535.0,
             truth=self._truth(v) if "sim.trueX" in v else None,
+            lh_status=float(g("lighthouse.status", math.nan)),
+            lh_active=float(g("lighthouse.bsActive", math.nan)),
+            supervisor=float(g("supervisor.info", math.nan)),
         )
 
     def _truth(self, v: dict[str, float]) -> dict[str, float]:
@@ -243,11 +275,41 @@ class CflibBackend:
         finally:
             self.cf.param.remove_update_callback(group=group, name=short, cb=cb)
 
+    def get_param(self, name: str) -> float | None:
+        """A parameter's value as cflib last read it (None if the drone has no such one)."""
+        group, _, short = name.partition(".")
+        if self.cf.param.toc.get_element(group, short) is None:
+            return None
+        try:
+            return float(self.cf.param.get_value(name))
+        except (KeyError, ValueError, TypeError):
+            return None
+
+    def supervisor_info(self) -> int | None:
+        """``supervisor.info`` from the log (None if the firmware does not have it)."""
+        if "supervisor.info" not in self._log_names:
+            return None
+        with self._lock:
+            v = self._vals.get("supervisor.info")
+        return None if v is None else int(v)
+
+    def arm(self, do_arm: bool) -> None:
+        """Arming request through cflib's supervisor."""
+        self.cf.supervisor.send_arming_request(bool(do_arm))
+
+    def can_upload(self) -> bool:
+        """Not on a real drone (the uploaded path is simulated only)."""
+        return False
+
+    def start_uploaded(self, pieces: list) -> None:  # noqa: ANN001
+        """Refused: see :meth:`can_upload`."""
+        raise UserError("uploading a trajectory is simulated only: stream it (the default)")
+
     def send_full_state(self, pos, vel, acc, quat_xyzw, rates_radps) -> None:  # noqa: ANN001
-        """Full-state setpoint (board frame in; sent in the world frame)."""
+        """Full-state setpoint (board frame in; sent in the world frame, rounded to mm)."""
         b = self.board
-        p = b.pos_to_world(pos)
-        v, a = b.vec_to_world(np.stack([vel, acc]), at_board=pos)  # one Jacobian for both
+        p = cflib_values(b.pos_to_world(pos))
+        v, a = cflib_values(b.vec_to_world(np.stack([vel, acc]), at_board=pos))
         q = b.quat_to_world(quat_xyzw)
         r = [float(x) for x in rates_radps]  # rad/s: the firmware reads the int16 as mrad/s
         self.cf.commander.send_full_state_setpoint(list(p), list(v), list(a), list(q), *r)
@@ -256,20 +318,10 @@ class CflibBackend:
         """Hand priority back to the high-level commander."""
         self.cf.commander.send_notify_setpoint_stop(int(remain_valid_ms))
 
-    def hl_takeoff(self, z_m: float, duration_s: float) -> None:
-        """High-level take-off to a board-frame height."""
-        self.cf.high_level_commander.takeoff(z_m + self.board.origin_m[2], duration_s)
-
     def hl_land(self, z_m: float, duration_s: float) -> None:
-        """High-level landing to a board-frame height."""
+        """High-level landing to a board-frame height, keeping the current yaw."""
         if self.cf is not None:
-            self.cf.high_level_commander.land(z_m + self.board.origin_m[2], duration_s)
-
-    def hl_go_to(self, pos: np.ndarray, yaw_rad: float, duration_s: float) -> None:
-        """High-level go_to a board-frame point."""
-        p = self.board.pos_to_world(pos)
-        yaw = self.board.yaw_to_world(yaw_rad)
-        self.cf.high_level_commander.go_to(float(p[0]), float(p[1]), float(p[2]), yaw, duration_s)
+            self.cf.high_level_commander.land(z_m + self.board.origin_m[2], duration_s, yaw=None)
 
     def hl_stop(self) -> None:
         """High-level stop (motors off): the sequence sends it only once landed."""

@@ -20,9 +20,10 @@ import numpy as np
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.fileio import atomic_write_text
-from magnasketch.flight.backend import Backend
+from magnasketch.flight.backend import Backend, Telemetry
 from magnasketch.flight.board import BoardPose
-from magnasketch.flight.safety import FlightPlan, check_start, check_trajectory, estimator_settled
+from magnasketch.flight.preflight import ParamPlan, needs_arming, supervisor_problem, wait_estimator
+from magnasketch.flight.safety import FlightPlan, check_start, check_trajectory
 from magnasketch.flight.sequence import FlightResult, FlightSequence
 from magnasketch.trajectory import Trajectory
 
@@ -52,29 +53,49 @@ def make_backend(
 
 
 def live_checks(backend: Backend, cfg: Config, timeout_s: float | None = None) -> list[str]:
-    """Connect, reset the estimator, check battery and start position; nothing that arms."""
+    """Connect; read the parameters the flight would set; reset the estimator and wait for the
+    position fix; check the battery, the start position and the supervisor. Nothing is written
+    but the estimator reset, nothing arms. Returns the lines to print."""
+    import dataclasses
+
+    if timeout_s is not None:
+        cfg = dataclasses.replace(
+            cfg, flight=dataclasses.replace(cfg.flight, estimator_timeout_s=timeout_s)
+        )
     backend.connect()
     try:
-        backend.set_param("kalman.resetEstimation", 1)
-        backend.set_param("kalman.resetEstimation", 0)
-        hist: list[tuple[float, float, float]] = []
-        t_end = backend.clock() + (timeout_s or cfg.flight.estimator_timeout_s)
-        tel = None
-        while backend.clock() < t_end:
+        params = ParamPlan.for_flight(cfg, cfg.flight.controller)
+        params.read(backend, cfg)
+        lines = params.lines()
+
+        def tick() -> Telemetry:
             backend.sleep_until(backend.clock() + 0.01)
             tel = backend.telemetry()
-            if tel is not None and np.all(np.isfinite(tel.var)):
-                hist.append(tuple(float(v) for v in tel.var))  # type: ignore[arg-type]
-                if estimator_settled(hist, cfg):
-                    break
-        if tel is None:
-            raise UserError("no telemetry from the drone: check the link")
-        if not estimator_settled(hist, cfg):
-            raise UserError("position estimator not converged: check the positioning system")
+            if tel is None and backend.clock() > t_first:
+                raise UserError("no telemetry from the drone: check the link")
+            return tel if tel is not None else Telemetry(t_s=0.0, pos=np.full(3, np.nan))
+
+        t_first = backend.clock() + cfg.flight.link_timeout_s
+        tel = wait_estimator(backend, cfg, tick)
         start_w = backend.board.pos_to_world(tel.pos)
         check_start(start_w, tel.vbat, cfg)
+        bits = backend.supervisor_info()
+        if bits is None:
+            sup = "supervisor: not reported by this firmware"
+        else:
+            why = supervisor_problem(bits)
+            if why:
+                raise UserError(f"not ready to fly: {why}")
+            sup = f"supervisor: 0x{bits:04x}, " + (
+                "would arm before take-off" if needs_arming(bits) else "ready (armed or auto-arm)"
+            )
+        fix = f"max position variance {float(np.max(tel.var)):.1e} m^2"
+        if np.isfinite(tel.lh_active):
+            fix += f", Lighthouse base stations 0b{int(tel.lh_active):b}"
         return [
-            f"battery {tel.vbat:.2f} V, estimator converged",
+            *lines,
+            f"battery {tel.vbat:.2f} V, estimator converged ({fix})",
+            sup,
             "drone at ({:+.3f}, {:+.3f}, {:+.3f}) m (world)".format(*start_w),
         ]
     finally:
@@ -162,6 +183,8 @@ def _write_summary(out: Path, r: FlightResult) -> None:
         "reason": r.reason,
         "rows": r.rows,
         "skipped_setpoints": r.skipped_setpoints,
+        "log_packets_dropped": r.log_packets_dropped,
+        "parameters_set": r.params,
         "pacing": asdict(r.pacing) if r.pacing else None,
         "plan": asdict(r.plan) if r.plan else None,
         "events": [{"t_s": round(t, 3), "event": e} for t, e in r.events],

@@ -3,7 +3,7 @@
 :func:`check_trajectory` refuses (with a :class:`UserError` saying what to change) a trajectory that
 leaves the flight volume or the board, is too fast or tilts too much, is badly sampled or cannot be
 encoded in a full-state setpoint; it returns the :class:`FlightPlan` that ``--dry-run`` prints.
-:class:`FlightMonitor` watches the telemetry during the flight (volume, battery, link).
+:class:`FlightMonitor` watches the telemetry during the flight (volume, battery, position fix).
 """
 
 from __future__ import annotations
@@ -15,7 +15,9 @@ import numpy as np
 
 from magnasketch.config import Config
 from magnasketch.errors import UserError
+from magnasketch.flight.backend import Telemetry
 from magnasketch.flight.board import BoardPose
+from magnasketch.flight.preflight import positioning_ok
 from magnasketch.trajectory import Trajectory
 
 INT16_LIMIT = 32.767
@@ -209,28 +211,29 @@ def check_start(est_world_m: np.ndarray, vbat_V: float, cfg: Config) -> None:
         )
 
 
-def estimator_settled(var_history: list[tuple[float, float, float]], cfg: Config) -> bool:
-    """True when the last ``estimator_window`` Kalman position variances are all small and steady."""
-    fc = cfg.flight
-    if len(var_history) < fc.estimator_window:
-        return False
-    v = np.asarray(var_history[-fc.estimator_window :])
-    return bool(
-        np.all(v < fc.estimator_var_max_m2)
-        and np.all(v.max(0) - v.min(0) < fc.estimator_var_max_m2)
-    )
-
-
 class FlightMonitor:
     """In-flight limits. :meth:`fault` returns a reason to abort, or None. World frame, SI units."""
 
     def __init__(self, cfg: Config) -> None:
         self.cfg = cfg
         self._low_since: float | None = None
+        self._no_fix_since: float | None = None
 
-    def fault(self, t_s: float, est_world_m: np.ndarray, vbat_V: float) -> str | None:
-        """Check one telemetry sample taken at time ``t_s`` (s)."""
+    def fault(
+        self, t_s: float, est_world_m: np.ndarray, vbat_V: float, tel: Telemetry | None = None
+    ) -> str | None:
+        """Check one telemetry sample taken at time ``t_s`` (s): volume, battery and, with
+        ``tel``, the position fix (no base station for ``positioning_timeout_s``, or a position
+        variance above ``estimator_var_max_m2``)."""
         fc = self.cfg.flight
+        if tel is not None:
+            why = positioning_ok(tel, fc.estimator_var_max_m2)
+            if why is None or why.startswith("no position variance"):
+                self._no_fix_since = None
+            elif self._no_fix_since is None:
+                self._no_fix_since = t_s
+            elif t_s - self._no_fix_since >= fc.positioning_timeout_s:
+                return f"position fix lost: {why}"
         p = np.asarray(est_world_m, float)
         m = fc.volume_margin_m
         if np.all(np.isfinite(p)) and (

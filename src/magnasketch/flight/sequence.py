@@ -1,15 +1,23 @@
 """The one flight sequence, used unchanged by the in-process simulator and a real Crazyflie.
 
-Phases (``magnasketch.flightlog.MODES``): idle (connect, parameters, estimator reset and settle,
-live checks) -> takeoff (high-level) -> goto (above the first point) -> descend (to the first point)
--> hold (first full-state setpoint streamed ``hold_s``) -> draw (the trajectory's full-state setpoints,
-one per sample on a deadline-paced timer) -> lift (high-level go_to issued, then notify-stop) -> goto
-(above the landing point) -> land -> landed (high-level stop, only once on the ground).
+Phases (``magnasketch.flightlog.MODES``): idle (connect; parameters read, written and read back;
+estimator reset and settle on the position variances; live checks; supervisor, arming) -> takeoff
+-> goto (above the first point) -> descend (to the first point) -> hold (first full-state setpoint
+streamed ``hold_s``) -> draw (the trajectory's full-state setpoints, one per sample on a
+deadline-paced timer) -> lift -> goto (above the landing point) -> land (high-level, handed over
+in the air) -> landed (high-level stop once on the ground; disarm; parameters restored).
 
-Faults: Ctrl-C (:meth:`FlightSequence.request_abort`), an exception, low battery or leaving the
-volume lead to ``abort`` (high-level lift from where the drone is) and the normal landing. A lost
-link is reported (:class:`LinkLost`), a best-effort high-level landing is sent, the log is kept.
-No motors-off command is ever sent while airborne; every tick writes one log row, flushed.
+Every airborne phase up to the landing is streamed (:mod:`magnasketch.flight.moves`), so the
+firmware's commander watchdog guards all of them: if the link breaks, the drone levels out after
+0.5 s and its supervisor stops the motors after 2 s, at most the take-off height above the board
+(a high-level take-off or move would instead hover until the battery is flat). The landing is the
+high-level commander's: it ends on the ground, motors stopped by the drone, link or no link.
+
+Faults: Ctrl-C (:meth:`FlightSequence.request_abort`), an exception, low battery, leaving the
+volume or losing the position fix lead to ``abort`` (a lift from where the drone is) and the normal
+landing. A lost link is reported (:class:`LinkLost`), a best-effort high-level landing is sent, the
+log is kept. No motors-off command is ever sent while airborne; every tick writes one log row,
+flushed.
 """
 
 from __future__ import annotations
@@ -27,19 +35,24 @@ from magnasketch.errors import UserError
 from magnasketch.flight.backend import Backend, LinkLost, Telemetry
 from magnasketch.flight.board import BoardPose
 from magnasketch.flight.logthread import ThreadedLogWriter
+from magnasketch.flight.moves import min_jerk, move_duration, yaw_of_xyzw, yaw_quat_xyzw
 from magnasketch.flight.pacing import PacingStats, pacing_stats
-from magnasketch.flight.safety import (
-    FlightMonitor,
-    FlightPlan,
-    check_start,
-    check_trajectory,
-    estimator_settled,
+from magnasketch.flight.preflight import (
+    CONTROLLERS,
+    ParamPlan,
+    needs_arming,
+    supervisor_problem,
+    wait_estimator,
 )
+from magnasketch.flight.safety import FlightMonitor, FlightPlan, check_start, check_trajectory
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES, REF_COLUMNS
 from magnasketch.trajectory import Trajectory
 
-CONTROLLERS = {"pid": 1, "mellinger": 2}
 _NO_REF = np.full(3, math.nan)
+LEFT_GROUND_FRACTION = 0.5
+"""After the take-off the estimate must have risen this share of the take-off height."""
+MONITORED = ("takeoff", "goto", "descend", "hold", "draw")
+"""Phases in which a fault (battery, volume, position fix) starts an abort."""
 
 
 class _Abort(Exception):
@@ -48,7 +61,8 @@ class _Abort(Exception):
 
 @dataclass
 class FlightResult:
-    """How a flight ended. status: 'landed' (completed), 'aborted' (landed early), 'link_lost'."""
+    """How a flight ended. status: 'landed' (completed), 'aborted' (landed early, or never took
+    off), 'link_lost'."""
 
     status: str
     reason: str = ""
@@ -58,12 +72,14 @@ class FlightResult:
     skipped_setpoints: int = 0
     took_off: bool = False
     events: list[tuple[float, str]] = field(default_factory=list)
+    log_packets_dropped: int = 0
+    params: list[str] = field(default_factory=list)
 
 
 def yaw_of(q_wxyz: np.ndarray) -> float:
     """Heading (rad) of a scalar-first quaternion."""
     w, x, y, z = (float(v) for v in q_wxyz)
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return yaw_of_xyzw(np.array([x, y, z, w]))
 
 
 class FlightSequence:
@@ -80,7 +96,7 @@ class FlightSequence:
         on_event: Callable[[str], None] | None = None,
         online: Any = None,
     ) -> None:
-        self.b = backend
+        self.backend = backend
         self.traj = traj
         self.cfg = cfg
         self.fc = cfg.flight
@@ -95,6 +111,7 @@ class FlightSequence:
         self._sp_pos = np.full(3, math.nan)
         self._ref_pos = _NO_REF
         self._sp_vel = np.full(3, math.nan)
+        self._sp_yaw = 0.0
         self._monitor = FlightMonitor(cfg)
         self._airborne = False
         self._t0 = 0.0
@@ -106,11 +123,16 @@ class FlightSequence:
         self._streaming = False
         self._online = online
         self._pieces: list = []
+        self._params = ParamPlan.for_flight(cfg, self.controller)
+        self._params_written = False
+        self._armed_here = False
+        self._land_in_place = False
+        self._link_ok = True
 
     # ----- public -----
     @property
     def airborne(self) -> bool:
-        """True from the take-off command until the motors are stopped after landing."""
+        """True from the take-off until the motors are stopped after landing."""
         return self._airborne
 
     def request_abort(self, reason: str) -> None:
@@ -120,20 +142,21 @@ class FlightSequence:
             self._abort_reason = reason
 
     def run(self) -> FlightResult:
-        """Fly. Returns how it ended; raises UserError for a refused flight (nothing sent)."""
-        plan = check_trajectory(self.traj, self.cfg, self.b.board)
+        """Fly. Returns how it ended; raises UserError for a refused flight."""
+        plan = check_trajectory(self.traj, self.cfg, self.backend.board)
         self.result.plan = plan
-        self.b.connect()
+        self.backend.connect()
         try:
             self._log = ThreadedLogWriter(self.log_path)
         except BaseException:
-            self.b.close()
+            self.backend.close()
             raise
         try:
             self._fly()
             self.result.status = "landed" if self._abort_reason is None else "aborted"
             self.result.reason = self._abort_reason or ""
         except LinkLost as e:
+            self._link_ok = False
             self.result.status, self.result.reason = "link_lost", str(e)
             self._event(f"link lost: {e}")
             self._best_effort_land()
@@ -147,38 +170,88 @@ class FlightSequence:
                 self._emergency_land(reason)
             raise
         finally:
+            self._put_back()
             self._log.close()
-            self.b.close()
+            self.result.log_packets_dropped = self.backend.dropped_log_packets()
+            self.backend.close()
             self.result.pacing = pacing_stats(np.asarray(self._send_times))
         return self.result
 
-    # ----- phases -----
-    def _fly(self) -> None:
-        b, fc, traj = self.b, self.fc, self.traj
-        self._t0 = b.clock()
-        self._next = self._t0
-        self._mode = "idle"
-        b.set_param("stabilizer.controller", CONTROLLERS[self.controller])
+    # ----- on the ground -----
+    def _prepare(self) -> Telemetry:
+        """Parameters, estimator, live checks, supervisor and arming; returns the start sample."""
+        b, fc, traj = self.backend, self.fc, self.traj
+        self._params.read(b, self.cfg)
+        for w in self._params.warnings:
+            self._event(f"warning: {w}")
+        self._params_written = True
+        self._params.write(b)
+        self.result.params = [f"{n} = {v:g}" for n, v in self._params.writes.items()]
         b.set_param("commander.enHighLevel", 1)
-        if fc.thrust_base_pwm > 0:
-            b.set_param("posCtlPid.thrustBase", int(round(fc.thrust_base_pwm)))
-        self._wait_estimator()
+        tel = wait_estimator(b, self.cfg, self._tick, lambda: self._abort_reason is None)
         if self._abort_reason is not None:
-            self._event(f"not taking off: {self._abort_reason}")
-            return
+            return tel
         tel = self._tick()
         self._start = tel.pos.copy()
+        self._sp_yaw = yaw_of_xyzw(tel.quat_xyzw)
         check_start(b.board.pos_to_world(tel.pos), tel.vbat, self.cfg)
         check_trajectory(traj, self.cfg, b.board, b.board.pos_to_world(tel.pos))
         if fc.upload:  # on the ground: refuse what cannot be uploaded before taking off
             from magnasketch.flight import ppoly
 
-            if getattr(b, "start_uploaded", None) is None or b.board != BoardPose():
+            if not b.can_upload() or b.board != BoardPose():
                 raise UserError(
                     "uploading a trajectory is simulated only (built-in drone, board frame): "
                     "stream it (the default)"
                 )
             self._pieces = ppoly.fit(traj.t, traj.command_pos, fc.upload_tol_m)
+        self._arm()
+        return tel
+
+    def _arm(self) -> None:
+        bits = self.backend.supervisor_info()
+        if bits is None:
+            return  # firmware without a supervisor report: the take-off check still applies
+        why = supervisor_problem(bits)
+        if why:
+            raise UserError(f"not taking off: {why}")
+        if needs_arming(bits):
+            self.backend.arm(True)
+            self._armed_here = True
+            t_end = self.backend.clock() + 1.0
+            while self.backend.clock() < t_end:
+                self._tick()
+                bits = self.backend.supervisor_info() or 0
+                if not needs_arming(bits):
+                    self._event("armed")
+                    return
+            raise UserError(
+                f"the drone did not arm (supervisor.info = 0x{bits:04x}): check the battery and "
+                "that it stands level and still"
+            )
+
+    def _put_back(self) -> None:
+        """On the ground with the link up: disarm what was armed, restore the parameters."""
+        if self._airborne or not self._link_ok:
+            return
+        try:
+            if self._armed_here:
+                self.backend.arm(False)
+                self._event("disarmed")
+            if self._params_written:
+                done = self._params.restore(self.backend)
+                if done:
+                    self._event("restored " + ", ".join(done))
+        except (LinkLost, UserError) as e:
+            self._event(f"could not restore the parameters: {e}")
+
+    # ----- phases -----
+    def _fly(self) -> None:
+        fc, traj = self.fc, self.traj
+        self._t0 = self.backend.clock()
+        self._next = self._t0
+        self._mode = "idle"
+        self._prepare()
         if self._abort_reason is not None:
             self._event(f"not taking off: {self._abort_reason}")
             return
@@ -186,63 +259,69 @@ class FlightSequence:
         yaw0 = yaw_of(traj.quat[0])
         z_to = float(self._start[2] + fc.takeoff_height_m)
         hover_z = max(first[2] + fc.approach_height_m, last[2] + fc.lift_height_m, z_to)
+        self._sp_pos = self._start.copy()
         try:
             self._airborne = self.result.took_off = True
-            self._hl("takeoff", lambda d: b.hl_takeoff(z_to, d), [*self._start[:2], z_to],
-                     fc.takeoff_height_m / fc.takeoff_speed_mps)  # fmt: skip
-            self._hl_go("goto", np.array([first[0], first[1], hover_z]), yaw0, fc.goto_speed_mps)
+            self._move("takeoff", [*self._start[:2], z_to], self._sp_yaw, fc.takeoff_speed_mps)
+            if not self._left_ground():
+                return
+            self._move("goto", [first[0], first[1], hover_z], yaw0, fc.goto_speed_mps)
             approach = first + [0.0, 0.0, fc.approach_height_m]
             if hover_z > approach[2] + 1e-3:
-                self._hl_go("descend", approach, yaw0, fc.goto_speed_mps)
-            self._hl_go("descend", first, yaw0, fc.descend_speed_mps)
+                self._move("descend", approach, yaw0, fc.goto_speed_mps)
+            self._move("descend", first, yaw0, fc.descend_speed_mps)
             self._stream()
             self._lift("lift")
         except _Abort:
             self._abort_lift()
-        self._land(hover_z, yaw0)
+        self._land()
 
-    def _wait_estimator(self) -> None:
-        b, fc = self.b, self.fc
-        b.set_param("kalman.resetEstimation", 1)
-        self._tick()
-        b.set_param("kalman.resetEstimation", 0)
-        hist: list[tuple[float, float, float]] = []
-        t_end = b.clock() + fc.estimator_timeout_s
-        while self._abort_reason is None:
-            tel = self._tick()
-            if np.all(np.isfinite(tel.var)):
-                hist.append(tuple(float(v) for v in tel.var))  # type: ignore[arg-type]
-            if estimator_settled(hist, self.cfg):
-                return
-            if b.clock() > t_end:
-                last = hist[-1] if hist else (math.nan,) * 3
-                raise UserError(
-                    f"position estimator not converged after {fc.estimator_timeout_s:g} s "
-                    f"(variance {max(last):.2g} m^2 > {fc.estimator_var_max_m2:g}): check the "
-                    "positioning system (base stations visible, drone still) and retry"
-                )
+    def _left_ground(self) -> bool:
+        """After the take-off: has the estimate risen (within ``lift_timeout_s``: the magnet may
+        hold the stylus until the height integrator builds up)? If not, stop on the ground."""
+        need = LEFT_GROUND_FRACTION * self.fc.takeoff_height_m
+        t_end = self.backend.clock() + self.fc.lift_timeout_s
+        while self._latest().pos[2] - self._start[2] < need and self.backend.clock() < t_end:
+            self._hold_here("takeoff", 0.1)
+            if self._abort_reason is not None:
+                raise _Abort
+        rise = float(self._latest().pos[2] - self._start[2])
+        if rise >= need:
+            return True
+        self.request_abort(
+            f"the drone did not leave the ground (it rose {rise * 100:.1f} cm of "
+            f"{self.fc.takeoff_height_m * 100:.0f} cm): check that it is armed, its propellers "
+            "and battery, and that nothing holds it"
+        )
+        self.result.took_off = False
+        self._land_in_place = True
+        self._land()
+        return False
 
-    def _hl(self, mode: str, send: Callable[[float], None], target: list, dur: float) -> None:
-        self._mode = mode
-        self._sp_pos, self._sp_vel = np.asarray(target, float), np.full(3, math.nan)
-        send(dur)
+    def _move(self, mode: str, target: Any, yaw: float, speed: float, abortable: bool = True,
+              settle: bool = True) -> None:  # fmt: skip
+        """Stream a minimum-jerk move from the last setpoint to ``target``, then settle there."""
+        p0 = np.asarray(self._sp_pos, float)
+        if not np.all(np.isfinite(p0)):
+            p0 = self._latest().pos.copy()
+        target = np.asarray(target, float)
+        dur = move_duration(p0, target, speed)
+        sp = min_jerk(p0, target, self._sp_yaw, yaw, dur, self.dt,
+                      self.fc.settle_s if settle else 0.0)  # fmt: skip
         self._event(
             f"{mode}: {dur:.2f} s to ({target[0]:+.3f}, {target[1]:+.3f}, {target[2]:+.3f})"
         )
-        self._wait(dur + self.fc.settle_s, abortable=True)
+        self._sp_yaw = yaw
+        self._stream_setpoints([mode] * len(sp), sp.pos, sp.vel, sp.acc, sp.quat_xyzw, sp.rates,
+                               abortable)  # fmt: skip
 
-    def _hl_go(self, mode: str, target: np.ndarray, yaw: float, speed: float) -> None:
-        tel = self._latest()
-        dist = float(np.linalg.norm(target - tel.pos))
-        dur = max(dist / speed, 0.5)
-        self._hl(mode, lambda d: self.b.hl_go_to(target, yaw, d), list(target), dur)
-
-    def _wait(self, seconds: float, abortable: bool) -> None:
-        t_end = self.b.clock() + seconds
-        while self.b.clock() < t_end:
-            self._tick()
-            if abortable and self._abort_reason is not None:
-                raise _Abort
+    def _hold_here(self, mode: str, seconds: float) -> None:
+        """Keep streaming the last setpoint (the watchdog needs a fresh one every 0.5 s)."""
+        n = max(1, int(math.ceil(seconds / self.dt)))
+        pos = np.tile(self._sp_pos, (n, 1))
+        zeros = np.zeros((n, 3))
+        q = yaw_quat_xyzw(np.full(n, self._sp_yaw))
+        self._stream_setpoints([mode] * n, pos, zeros, zeros, q, zeros, False)
 
     def _stream(self) -> None:
         """Hold the first sample ``hold_s``, then stream every sample once, deadline-paced."""
@@ -254,6 +333,7 @@ class FlightSequence:
         modes = ["hold"] * n_hold + ["draw"] * len(traj)
         refs = traj.pos[idx] if traj.command is not None else None
         rates = traj.rates[idx] if self.fc.send_rates else np.zeros((len(idx), 3))
+        self._streaming = True  # on the board from here until the lift
         if self.fc.upload:  # hold as usual, then the drawing runs on the high-level commander
             h = slice(0, n_hold)
             self._stream_setpoints(modes[h], traj.command_pos[idx][h], vel[h], acc[h], q_xyzw[h],
@@ -272,9 +352,9 @@ class FlightSequence:
 
         traj, pieces = self.traj, self._pieces
         pos, vel, _ = ppoly.evaluate(pieces, traj.t - traj.t[0])
-        self.b.notify_setpoint_stop(0)
-        self.b.sleep_until(self._next)  # row k is then sample k
-        self.b.start_uploaded(pieces)  # type: ignore[attr-defined]
+        self.backend.notify_setpoint_stop(0)
+        self.backend.sleep_until(self._next)  # row k is then sample k
+        self.backend.start_uploaded(pieces)
         self._event(
             f"uploaded {len(pieces)} polynomial pieces, started on the high-level commander"
         )
@@ -292,7 +372,7 @@ class FlightSequence:
         """Send row k of the arrays at ``start + k dt`` (deadline-paced; late rows are skipped).
         ``refs``: the intended positions, logged beside compensated setpoints; ``rows``: the
         trajectory row of each (-1: none) for the online correction."""
-        b, dt = self.b, self.dt
+        b, dt = self.backend, self.dt
         t_start = self._next
         k, n = 0, len(pos)
         while k < n:
@@ -311,7 +391,6 @@ class FlightSequence:
                 p_k = p_k.copy()
                 p_k[0:2] += self._online.correct(int(rows[k]), self._latest().pos[0:2])
             b.send_full_state(p_k, vel[k], acc[k], q_xyzw[k], rates[k])
-            self._streaming = True
             self._send_times.append(b.clock())
             self._sp_pos, self._sp_vel = p_k, vel[k]
             self._ref_pos = refs[k] if refs is not None else _NO_REF
@@ -322,92 +401,98 @@ class FlightSequence:
             k += 1
 
     def _lift(self, mode: str) -> None:
-        """Low-level lift off the board (no mode change, so no PID reset in contact), then hand
-        over to the high-level commander in the air: go_to issued, then notify-stop."""
-        fc, dt = self.fc, self.dt
+        """Lift off the board, streamed (no mode change, so no PID reset in contact). If the
+        magnet still holds the stylus after ``lift_timeout_s``, land in place instead of dragging
+        the drone sideways."""
+        fc = self.fc
         p0 = np.asarray(self._sp_pos, float).copy()
-        tel = self._latest()
         if not np.all(np.isfinite(p0)):
-            p0 = tel.pos.copy()
+            p0 = self._latest().pos.copy()
+        self._sp_pos = p0
+        self._sp_yaw = yaw_of(self.traj.quat[-1])
         target = self._inside_volume(p0 + [0.0, 0.0, fc.lift_height_m])
-        d = target - p0
-        dur = max(float(np.linalg.norm(d)) / fc.lift_speed_mps, 0.3)
-        n_move, n_hold = int(np.ceil(dur / dt)), int(np.ceil(fc.settle_s / dt))
-        s = np.minimum(np.arange(1, n_move + n_hold + 1) / n_move, 1.0)[:, None]
-        pos = p0 + (10 * s**3 - 15 * s**4 + 6 * s**5) * d
-        vel = (30 * s**2 - 60 * s**3 + 30 * s**4) / dur * d
-        yaw = yaw_of(self.traj.quat[-1])
-        q = np.tile([0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)], (len(s), 1))
-        zeros = np.zeros((len(s), 3))
-        self._stream_setpoints([mode] * len(s), pos, vel, zeros, q, zeros, False)
+        self._move(mode, target, self._sp_yaw, fc.lift_speed_mps, abortable=False)
         # the magnet and the stylus arm hold the drone on the board until the position integrators
         # build up: keep the target until it is clear, so the next move does not drag the stylus
         clear_z = p0[2] + 0.5 * (target[2] - p0[2])
-        t_end = self.b.clock() + fc.lift_timeout_s
-        while self._latest().pos[2] < clear_z and self.b.clock() < t_end:
-            hold = np.tile(target, (10, 1))
-            self._stream_setpoints([mode] * 10, hold, zeros[:10], zeros[:10], q[:10], zeros[:10],
-                                   False)  # fmt: skip
-        if self._latest().pos[2] < clear_z:
-            self._event(f"{mode}: still on the board after {fc.lift_timeout_s:g} s, going on")
-        self._mode = mode
-        self.b.hl_go_to(target, yaw, 0.5)
-        self.b.notify_setpoint_stop(fc.handover_valid_ms)
+        t_end = self.backend.clock() + fc.lift_timeout_s
+        while self._latest().pos[2] < clear_z and self.backend.clock() < t_end:
+            self._hold_here(mode, 0.1)
         self._streaming = False
-        self._sp_pos, self._sp_vel = target, np.full(3, math.nan)
-        self._event(f"{mode}: lifted off the board, handed back to the high-level commander")
-        self._wait(0.5 + fc.settle_s, abortable=False)
+        if self._latest().pos[2] < clear_z:
+            self._land_in_place = True
+            self._event(
+                f"{mode}: still on the board after {fc.lift_timeout_s:g} s (the magnet holds the "
+                "stylus): landing in place"
+            )
+            return
+        self._event(f"{mode}: lifted off the board")
 
     def _abort_lift(self) -> None:
         self._event(f"aborting: {self._abort_reason}")
         if self._streaming:
             self._lift("abort")
             return
-        tel = self._latest()
-        target = tel.pos + [0.0, 0.0, self.fc.lift_height_m]
+        p = np.asarray(self._sp_pos, float)
+        if not np.all(np.isfinite(p)):
+            p = self._latest().pos.copy()
+        target = p + [0.0, 0.0, self.fc.lift_height_m]
         target[2] = max(target[2], self._start[2] + self.fc.lift_height_m)
-        yaw = yaw_of(self.traj.quat[0])
-        self._hl_go_nonabort("abort", self._inside_volume(target), yaw, self.fc.goto_speed_mps)
+        self._move("abort", self._inside_volume(target), self._sp_yaw, self.fc.goto_speed_mps,
+                   abortable=False)  # fmt: skip
 
     def _inside_volume(self, p_board: np.ndarray) -> np.ndarray:
         """``p_board`` moved (in the world frame) into the flight volume."""
-        w = self.b.board.pos_to_world(p_board)
+        w = self.backend.board.pos_to_world(p_board)
         w = np.clip(w, np.asarray(self.fc.volume_min_m), np.asarray(self.fc.volume_max_m))
-        return self.b.board.pos_to_board(w)
+        return self.backend.board.pos_to_board(w)
 
-    def _land(self, hover_z: float, yaw: float) -> None:
+    def _land(self) -> None:
+        """Streamed: above the landing point (unless landing in place), down to the take-off
+        height, then, once the estimate is on the ground, notify-stop and the high-level stop."""
         fc = self.fc
-        xy = self._start[:2] if fc.land_at_takeoff else np.asarray(fc.landing_xy_m, float)
-        z_to = float(self._start[2] + fc.takeoff_height_m)
-        above = np.array([xy[0], xy[1], max(z_to, self._latest().pos[2])])
-        self._hl_go_nonabort("goto", above, yaw, fc.goto_speed_mps)
+        here = np.asarray(self._sp_pos, float)
+        if not np.all(np.isfinite(here)):
+            here = self._latest().pos.copy()
+            self._sp_pos = here
+        if self._land_in_place:
+            xy = here[:2]
+        else:
+            xy = self._start[:2] if fc.land_at_takeoff else np.asarray(fc.landing_xy_m, float)
+            z_to = float(self._start[2] + fc.takeoff_height_m)
+            above = np.array([xy[0], xy[1], max(z_to, float(here[2]))])
+            self._move("goto", above, self._sp_yaw, fc.goto_speed_mps, abortable=False)
+        # the touch-down is the high-level commander's: once sent, a landing ends on the ground
+        # with the motors stopped by the drone itself, whatever happens to the link
         tel = self._latest()
         dur = max(float(tel.pos[2] - self._start[2]) / fc.land_speed_mps, 0.5)
+        self.backend.hl_land(float(self._start[2]), dur)
+        self.backend.notify_setpoint_stop(0)
+        self._streaming = False
         self._mode = "land"
         self._sp_pos = np.array([xy[0], xy[1], self._start[2]])
-        self.b.hl_land(float(self._start[2]), dur)
-        self._event(f"land: {dur:.2f} s")
-        self._wait(dur + fc.settle_s, abortable=False)
+        self._sp_vel = np.full(3, math.nan)
+        self._event(f"land: {dur:.2f} s (high-level, keeping the heading)")
+        self._wait(dur + fc.settle_s)
         self._mode = "landed"
-        t_end = self.b.clock() + 5.0
+        t_end = self.backend.clock() + 5.0
         while self._latest().pos[2] > self._start[2] + fc.landed_height_m:
-            if self.b.clock() > t_end:
-                self._event("still above the landing height after 5 s: not stopping the motors")
+            if self.backend.clock() > t_end:
+                self._event("still above the landing height 5 s after the landing: not sending "
+                            "the stop (the drone stops its motors when its landing ends)")  # fmt: skip
                 self._airborne = False
                 return
             self._tick()
-        self.b.hl_stop()
+        self.backend.hl_stop()
         self._airborne = False
         self._event("landed")
-        self._wait(0.1, abortable=False)
+        self._wait(0.1)
 
-    def _hl_go_nonabort(self, mode: str, target: np.ndarray, yaw: float, speed: float) -> None:
-        tel = self._latest()
-        dur = max(float(np.linalg.norm(target - tel.pos)) / speed, 0.5)
-        self._mode = mode
-        self._sp_pos, self._sp_vel = target, np.full(3, math.nan)
-        self.b.hl_go_to(target, yaw, dur)
-        self._wait(dur + self.fc.settle_s, abortable=False)
+    def _wait(self, seconds: float) -> None:
+        """Log ticks for ``seconds`` without sending anything (on the ground only)."""
+        t_end = self.backend.clock() + seconds
+        while self.backend.clock() < t_end:
+            self._tick()
 
     def _emergency_land(self, reason: str) -> None:
         """After an exception in the air: lift off the board and land, as cleanly as possible."""
@@ -415,7 +500,7 @@ class FlightSequence:
             self._abort_reason = reason
         try:
             self._abort_lift()
-            self._land(self._start[2] + self.fc.takeoff_height_m, 0.0)
+            self._land()
         except LinkLost:
             self._best_effort_land()
         except BaseException:  # noqa: BLE001
@@ -423,18 +508,19 @@ class FlightSequence:
             raise
 
     def _best_effort_land(self) -> None:
-        """The link is gone or broken: ask for a landing in case anything still gets through."""
+        """The link is gone or broken: ask for a high-level landing in case anything still gets
+        through (it takes over once the notify-stop arrives); otherwise the watchdog acts."""
         if not self._airborne:
             return
         try:
-            self.b.hl_land(float(self._start[2]), 3.0)
-            self.b.notify_setpoint_stop(self.fc.handover_valid_ms)
+            self.backend.hl_land(float(self._start[2]), 3.0)
+            self.backend.notify_setpoint_stop(0)
         except Exception:  # noqa: BLE001 - nothing more can be done over a dead link
             pass
 
     # ----- ticks -----
     def _latest(self) -> Telemetry:
-        tel = self.b.telemetry()
+        tel = self.backend.telemetry()
         if tel is None:
             raise LinkLost("no telemetry received")
         return tel
@@ -442,23 +528,24 @@ class FlightSequence:
     def _tick(self, wait: bool = True) -> Telemetry:
         """Wait for the next tick (unless already there), check the link and limits, log a row."""
         if wait:
-            self.b.sleep_until(self._next)
-            self._next = max(self._next + self.dt, self.b.clock() - self.dt)
-        now = self.b.clock()
-        err = self.b.link_error()
+            self.backend.sleep_until(self._next)
+            self._next = max(self._next + self.dt, self.backend.clock() - self.dt)
+        now = self.backend.clock()
+        err = self.backend.link_error()
         if err:
             raise LinkLost(err)
-        tel = self.b.telemetry()
+        tel = self.backend.telemetry()
         if tel is None or now - tel.t_s > self.fc.link_timeout_s:
             if now - self._t0 > self.fc.link_timeout_s:
                 age = "never" if tel is None else f"{now - tel.t_s:.2f} s ago"
                 raise LinkLost(f"no telemetry for {self.fc.link_timeout_s:g} s (last {age})")
-        if tel is not None and self._airborne and self._mode in ("hold", "draw", "goto", "descend"):
-            fault = self._monitor.fault(now, self.b.board.pos_to_world(tel.pos), tel.vbat)
+        if tel is not None and self._airborne and self._mode in MONITORED:
+            fault = self._monitor.fault(now, self.backend.board.pos_to_world(tel.pos), tel.vbat,
+                                        tel)  # fmt: skip
             if fault:
                 self.request_abort(fault)
         assert self._log is not None
-        row = self.b.log_row(
+        row = self.backend.log_row(
             MODES.index(self._mode), now - self._t0, self._sp_pos, self._sp_vel, tel
         )
         self._log.write([*row[: len(FLIGHTLOG_HEADER) - REF_COLUMNS], *self._ref_pos])
@@ -468,6 +555,6 @@ class FlightSequence:
         return tel
 
     def _event(self, msg: str) -> None:
-        self.result.events.append((self.b.clock() - self._t0, msg))
+        self.result.events.append((self.backend.clock() - self._t0, msg))
         if self._on_event is not None:
             self._on_event(msg)

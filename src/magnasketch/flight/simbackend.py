@@ -19,6 +19,7 @@ from magnasketch.crtp.codec import quantize_full_state
 from magnasketch.errors import UserError
 from magnasketch.flight.backend import Telemetry, telemetry_row
 from magnasketch.flight.board import BoardPose
+from magnasketch.flight.rounding import cflib_values
 from magnasketch.flightlog import MODES
 
 VEHICLES = ("auto", "sim", "kinematic")
@@ -65,11 +66,13 @@ def estimate_telemetry(vehicle: Any, t_s: float) -> Telemetry:
                 g("stateEstimate.qw", 1.0),
             ]
         ),  # fmt: skip
-        var=np.array(
-            [g("kalman.varPX", math.nan), g("kalman.varPY", math.nan), g("kalman.varPZ", math.nan)]
-        ),  # fmt: skip
+        var=np.array([g(f"kalman.var{a}", math.nan) for a in "XYZ"]),
         vbat=float(g("pm.vbat", math.nan)),
         motors=np.asarray(vehicle.motors(), float),
+        lh_status=float(g("lighthouse.status", math.nan)),
+        lh_active=float(g("lighthouse.bsActive", math.nan)),
+        supervisor=float(vehicle.supervisor_info()) if hasattr(vehicle, "supervisor_info")
+        else math.nan,
     )
 
 
@@ -111,30 +114,47 @@ class SimBackend:
         self.vehicle.set_param(name, value)
 
     def send_full_state(self, pos, vel, acc, quat_xyzw, rates_radps) -> None:  # noqa: ANN001
-        """Full-state setpoint, quantised as over the radio."""
+        """Full-state setpoint, rounded and quantised as :class:`CflibBackend` and cflib do."""
         self.vehicle.setpoint_full_state(
-            *quantize_full_state(pos, vel, acc, quat_xyzw, rates_radps)
+            *quantize_full_state(cflib_values(pos), cflib_values(vel), cflib_values(acc),
+                                 quat_xyzw, rates_radps)  # fmt: skip
         )
 
     def notify_setpoint_stop(self, remain_valid_ms: int) -> None:
         """Hand priority back to the high-level commander."""
         self.vehicle.notify_setpoint_stop(remain_valid_ms)
 
-    def hl_takeoff(self, z_m: float, duration_s: float) -> None:
-        """High-level take-off."""
-        self.vehicle.hl_takeoff(z_m, duration_s)
-
     def hl_land(self, z_m: float, duration_s: float) -> None:
-        """High-level landing."""
-        self.vehicle.hl_land(z_m, duration_s)
-
-    def hl_go_to(self, pos: np.ndarray, yaw_rad: float, duration_s: float) -> None:
-        """High-level go_to (absolute)."""
-        self.vehicle.hl_go_to(float(pos[0]), float(pos[1]), float(pos[2]), yaw_rad, duration_s)
+        """High-level landing, keeping the current yaw."""
+        self.vehicle.hl_land(z_m, duration_s, None)
 
     def hl_stop(self) -> None:
         """High-level stop."""
         self.vehicle.hl_stop()
+
+    def get_param(self, name: str) -> float | None:
+        """A firmware parameter, or None if the vehicle has none of that name."""
+        try:
+            return float(self.vehicle.get_param(name))
+        except KeyError:
+            return None
+
+    def supervisor_info(self) -> int | None:
+        """The vehicle's supervisor bitfield (None for a vehicle without a supervisor)."""
+        fn = getattr(self.vehicle, "supervisor_info", None)
+        return None if fn is None else int(fn())
+
+    def arm(self, do_arm: bool) -> None:
+        """Arming request to the vehicle's supervisor."""
+        self.vehicle.arm(do_arm)
+
+    def dropped_log_packets(self) -> int:
+        """None are lost: there is no link."""
+        return 0
+
+    def can_upload(self) -> bool:
+        """The simulated high-level commander runs uploaded polynomials."""
+        return True
 
     def start_uploaded(self, pieces: list) -> None:  # noqa: ANN001
         """Upload piecewise polynomials (board frame) and start them on the high-level commander

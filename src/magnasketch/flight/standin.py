@@ -3,8 +3,8 @@
 Same methods, much simpler inside: a critically damped point mass tracking the commanded position
 (velocity and acceleration fed forward), a high-level planner moving along min-jerk segments, the
 firmware's priority rules between low-level and high-level setpoints (as strict as the real one: a
-high-level commander without a plan cuts the motors), the setpoint watchdog, a Kalman variance that
-settles after a reset, a sagging battery and an ink trace. The floor is the board surface (z = 0,
+high-level commander without a plan cuts the motors), the setpoint watchdog, Kalman variances that
+settle after a reset, a Lighthouse deck with both base stations in view, a sagging battery and an ink trace. The floor is the board surface (z = 0,
 board frame): the drone takes off from and lands on the board. It exists so the flight sequence, the
 CRTP server and the cflib backend can be tested fast and deterministically; it is no physics model.
 """
@@ -70,6 +70,8 @@ class KinematicStandIn:
             "stabilizer.controller": 2.0 if controller == "mellinger" else 1.0,
             "commander.enHighLevel": 1.0,
             "kalman.resetEstimation": 0.0,
+            "posCtlPid.thrustBase": 36000.0,
+            "ctrlMel.mass": 0.029,
         }
         self._reset_t = -1e9
         self._vbat0, self._drain, self._flown_s = vbat0_V, drain_Vps, 0.0
@@ -114,7 +116,7 @@ class KinematicStandIn:
         """Vertical take-off to the absolute height ``height_m``."""
         self._plan(np.array([self.pos[0], self.pos[1], height_m]), duration_s, "takeoff")
 
-    def hl_land(self, height_m: float, duration_s: float) -> None:
+    def hl_land(self, height_m: float, duration_s: float, yaw_rad: float | None = 0.0) -> None:
         """Vertical landing to the absolute height ``height_m``; motors stop at the end."""
         self._plan(np.array([self.pos[0], self.pos[1], height_m]), duration_s, "land")
 
@@ -229,10 +231,18 @@ class KinematicStandIn:
 
     # ----- telemetry -----
     def estimate(self) -> dict[str, float]:
-        """The onboard estimate: stateEstimate.*, kalman.varP*, pm.vbat."""
+        """The onboard estimate: stateEstimate.*, kalman.varX/Y/Z (position variances, m^2: the
+        firmware's 100, 100, 1 at the instant of a reset, then settling from 0.02 with a 0.15 s
+        time constant to 1e-5), kalman.varPX/PY/PZ (velocity variances, (m/s)^2: 1e-4 after a
+        reset, settling to 3e-5), lighthouse.status (2), lighthouse.bsActive (3), pm.vbat."""
         n = self._rng.normal(0.0, self._noise, 3) if self._noise else np.zeros(3)
         p = self.pos + n
-        var = 1e-5 + 0.02 * math.exp(-(self.t - self._reset_t) / 0.15)
+        since = self.t - self._reset_t
+        if since <= 0.0:
+            pvar = [100.0, 100.0, 1.0]
+        else:
+            pvar = [1e-5 + 0.02 * math.exp(-since / 0.15)] * 3
+        vvar = 3e-5 + 7e-5 * math.exp(-max(since, 0.0) / 0.3)
         cz, sz = math.cos(self.yaw / 2), math.sin(self.yaw / 2)
         return {
             "stateEstimate.x": float(p[0]),
@@ -245,9 +255,14 @@ class KinematicStandIn:
             "stateEstimate.qy": 0.0,
             "stateEstimate.qz": sz,
             "stateEstimate.qw": cz,
-            "kalman.varPX": var,
-            "kalman.varPY": var,
-            "kalman.varPZ": var,
+            "kalman.varX": pvar[0],
+            "kalman.varY": pvar[1],
+            "kalman.varZ": pvar[2],
+            "kalman.varPX": vvar,
+            "kalman.varPY": vvar,
+            "kalman.varPZ": vvar,
+            "lighthouse.status": 2.0,
+            "lighthouse.bsActive": 3.0,
             "pm.vbat": self._vbat0
             - self._drain * self._flown_s
             - (0.25 if self.motors_on else 0.0),

@@ -13,6 +13,19 @@ Velocity = truth through the same distortion (the derivative of the estimated po
 Kalman filter fusing those positions reports it) + white noise. Attitude and gyro come from the
 IMU: truth (+ gyro noise, drawn by the vehicle). With ``noise = "none"`` the estimate is the
 truth. Board frame, m, m/s.
+
+The reported covariances come from a per-axis constant-velocity Kalman filter (position, velocity)
+with the firmware's constants (crazyflie-firmware ``kalman_core.c``): a reset sets the diagonals to
+the initial SDs squared (position 100 m in x, y, 1 m in z, velocity 0.01 m/s), the process noise
+is the firmware's per-1-ms acceleration noise (``procNoiseAcc_xy`` 0.5, ``_z`` 1.0 m/s^2)
+accumulated over the estimator's step, every step with a base station in view fuses one position
+measurement with the jitter variance ((1 mm)^2 with ``noise = "none"``), and the diagonals are
+clamped to [1e-6, 100] like ``MIN_COVARIANCE`` / ``MAX_COVARIANCE``. With no base station in view
+(``lighthouse_visible`` false, or after ``lighthouse_lost_after_s``) nothing is fused: the position
+estimate dead-reckons from where it was (the origin after a reset, like ``kalman.initialX/Y/Z``)
+on the true velocity plus a random-walk velocity error with the same process noise, and the
+Lighthouse deck reports ``lighthouse.status`` 0 and ``lighthouse.bsActive`` 0 from the end of the
+first 200 ms status window without a base station.
 """
 
 from __future__ import annotations
@@ -91,8 +104,70 @@ def _independent_samples(cfg: SimConfig, dt: float = 0.01) -> float:
     return max(1.0, CALIBRATION_SAMPLES * (1 - phi) / (1 + phi))
 
 
+FW_STEP_S = 0.001
+"""The step at which the firmware adds its process noise (s)."""
+PROC_NOISE_ACC = np.array([0.5, 0.5, 1.0])
+"""``kalman.procNoiseAcc_xy`` / ``_z`` (m/s^2): the velocity variance grows by
+(procNoiseAcc * FW_STEP_S)^2 per step."""
+INITIAL_POS_SD = np.array([100.0, 100.0, 1.0])
+"""``stdDevInitialPosition_xy`` / ``_z`` (m)."""
+INITIAL_VEL_SD = 0.01
+"""``stdDevInitialVelocity`` (m/s)."""
+MIN_COVARIANCE, MAX_COVARIANCE = 1e-6, 100.0
+"""The firmware's bounds on the covariance diagonals."""
+NOISE_FREE_MEAS_SD = 0.001
+"""Position measurement SD the covariance model assumes with ``noise = "none"`` (m)."""
+LH_STATUS_WINDOW_S = 0.2
+"""How often the Lighthouse deck updates ``lighthouse.status`` and ``lighthouse.bsActive`` (s)."""
+LH_ALL_ACTIVE = 0b11
+"""``lighthouse.bsActive`` with both base stations (channels 1 and 2) in view."""
+LH_ESTIMATING, LH_NOT_RECEIVING = 2, 0
+"""``lighthouse.status`` values: sending to the estimator, receiving nothing."""
+
+
+class KalmanCovariance:
+    """Per-axis (x, y, z) 2 x 2 covariance of a constant-velocity Kalman filter: position
+    variance ``pp`` (m^2), position-velocity covariance ``pv`` (m^2/s), velocity variance ``vv``
+    ((m/s)^2), with the firmware's initial values, process noise and bounds."""
+
+    def __init__(self, dt: float, meas_sd_m: np.ndarray) -> None:
+        self.dt = dt
+        n = max(1, int(round(dt / FW_STEP_S)))
+        h = dt / n
+        qv = (PROC_NOISE_ACC * h) ** 2
+        qp = (PROC_NOISE_ACC * h * h) ** 2
+        # n firmware steps, each adding its noise after the prediction: the noise added m steps
+        # before the end is propagated through m more predictions
+        self._qvv = n * qv
+        self._qpv = qv * h * n * (n - 1) / 2
+        self._qpp = n * qp + qv * h * h * (n - 1) * n * (2 * n - 1) / 6
+        self.r = np.asarray(meas_sd_m, float) ** 2
+        self.reset()
+
+    def reset(self) -> None:
+        """``kalman.resetEstimation``: the initial variances, clamped to the bounds."""
+        self.pp = np.clip(INITIAL_POS_SD**2, MIN_COVARIANCE, MAX_COVARIANCE)
+        self.pv = np.zeros(3)
+        self.vv = np.full(3, INITIAL_VEL_SD**2)
+
+    def step(self, measured: bool) -> None:
+        """One estimator step: prediction over ``dt``, then a position measurement if
+        ``measured``; the diagonals clamped to [MIN_COVARIANCE, MAX_COVARIANCE]."""
+        dt = self.dt
+        pp = self.pp + 2 * dt * self.pv + dt * dt * self.vv + self._qpp
+        pv = self.pv + dt * self.vv + self._qpv
+        vv = self.vv + self._qvv
+        if measured:
+            s = pp + self.r
+            pp, pv, vv = pp - pp * pp / s, pv - pp * pv / s, vv - pv * pv / s
+        self.pp = np.clip(pp, MIN_COVARIANCE, MAX_COVARIANCE)
+        self.pv = pv
+        self.vv = np.clip(vv, MIN_COVARIANCE, MAX_COVARIANCE)
+
+
 class LighthouseEstimator:
-    """Produces (position, velocity) estimates at the position-loop rate."""
+    """Produces (position, velocity) estimates at the position-loop rate, the Kalman filter's
+    reported variances and the Lighthouse deck's status."""
 
     def __init__(
         self, cfg: SimConfig, noise: str, rng: np.random.Generator, dt: float,
@@ -136,28 +211,60 @@ class LighthouseEstimator:
         self._jsd = jitter_sd(cfg)
         self.jitter = np.zeros(3)
         self._started = False
-        self._reset_var = 0.0
-        self._var_decay = math.exp(-dt / 0.3)
+        self.cov = KalmanCovariance(dt, self._jsd if self.on else np.full(3, NOISE_FREE_MEAS_SD))
+        self._vbias_sd = PROC_NOISE_ACC * math.sqrt(FW_STEP_S * dt)
+        self.vel_bias = np.zeros(3)
+        self._updates = 0
+        self.visible = bool(cfg.lighthouse_visible)
+        self._window = max(1, int(round(LH_STATUS_WINDOW_S / dt)))
+        self._seen = False
+        self.lh_active = LH_ALL_ACTIVE if self.visible else 0
+        self._last_pos = np.zeros(3)
 
     @property
-    def variance(self) -> np.ndarray:
-        """Reported position variance per axis (m^2), like ``kalman.varPX/PY/PZ``: large right
-        after a reset (0.01 m^2), converging with a 0.3 s time constant."""
-        s = self._jsd if self.on else np.full(3, 1e-4)
-        return s * s + self._reset_var
+    def position_variance(self) -> np.ndarray:
+        """Reported position variances P[X][X], P[Y][Y], P[Z][Z] (m^2), ``kalman.varX/Y/Z``."""
+        return self.cov.pp.copy()
+
+    @property
+    def velocity_variance(self) -> np.ndarray:
+        """Reported velocity variances (m/s)^2, ``kalman.varPX/PY/PZ``."""
+        return self.cov.vv.copy()
+
+    @property
+    def lh_status(self) -> int:
+        """``lighthouse.status``: 2 (estimating) while base stations were active in the last
+        status window, else 0 (not receiving)."""
+        return LH_ESTIMATING if self.lh_active else LH_NOT_RECEIVING
+
+    def in_view(self) -> bool:
+        """Whether base stations are in view at the next update (time = updates so far x dt)."""
+        c = self.cfg
+        lost = 0 < c.lighthouse_lost_after_s <= self._updates * self.dt + 1e-9
+        return bool(c.lighthouse_visible) and not lost
 
     def reset(self) -> None:
-        """``kalman.resetEstimation``: forget history, variance jumps up and re-converges; the
-        bias is a property of the positioning system and stays."""
+        """``kalman.resetEstimation``: forget history and restart the covariance at its initial
+        values; with no base station in view the estimate restarts at the origin with zero
+        velocity error. The bias is a property of the positioning system and stays."""
         self._hist.clear()
-        self._reset_var = 0.01
+        self.cov.reset()
+        self.vel_bias = np.zeros(3)
+        self._last_pos = np.zeros(3)
+        if not self.visible:
+            self.pos, self.vel = np.zeros(3), np.zeros(3)
 
     def update(self, true_pos: np.ndarray, true_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """New estimate from the true position and velocity."""
+        """New estimate from the true position and velocity (and the covariance and the
+        Lighthouse status one step on)."""
         pos = np.array(true_pos, float)
         vel = np.array(true_vel, float)
-        self._reset_var *= self._var_decay
-        if self.on:
+        self.visible = self.in_view()
+        self._status_step()
+        self.cov.step(self.visible)
+        if not self.visible:
+            pos, vel = self._dead_reckon(vel)
+        elif self.on:
             c = self.cfg
             self.bias = self._phi * self.bias + math.sqrt(1 - self._phi**2) * self.rng.normal(
                 0.0, c.lighthouse_bias_m, 3
@@ -175,6 +282,24 @@ class LighthouseEstimator:
             vel = vel + self.rng.normal(0.0, c.velocity_noise_mps, 3)
             pos = self.calibration.pos_to_board(pos)
             vel = self.calibration.vec_to_board(vel, at_board=pos)
+        self._last_pos = pos
         self._hist.append((pos, vel))
         self.pos, self.vel = self._hist[0]
         return self.pos, self.vel
+
+    def _status_step(self) -> None:
+        """Count this update; publish the status window's base stations at its end."""
+        self._seen = self._seen or self.visible
+        self._updates += 1
+        if self._updates % self._window == 0:
+            self.lh_active = LH_ALL_ACTIVE if self._seen else 0
+            self._seen = False
+
+    def _dead_reckon(self, true_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity with no positioning: the true velocity plus a random-walk error
+        (the firmware's process noise; none with ``noise = "none"``), integrated from the last
+        estimate."""
+        if self.on:
+            self.vel_bias = self.vel_bias + self.rng.normal(0.0, 1.0, 3) * self._vbias_sd
+        vel = true_vel + self.vel_bias
+        return self._last_pos + vel * self.dt, vel

@@ -57,10 +57,13 @@ class Telemetry:
         return sc.battery_full_V - sc.battery_sag_Vps * self._motor_on_s - sc.battery_load_V * load
 
     def estimate(self) -> dict[str, float]:
-        """The onboard estimate as logged by the firmware."""
+        """The onboard estimate as logged by the firmware: ``stateEstimate.*`` (m, m/s,
+        quaternion), ``kalman.varX/Y/Z`` (position variances, m^2), ``kalman.varPX/PY/PZ``
+        (velocity variances, (m/s)^2), ``lighthouse.status`` (0 not receiving, 2 estimating),
+        ``lighthouse.bsActive`` (bitmap of base stations in view) and ``pm.vbat`` (V)."""
         e = self.estimator
         w, x, y, z = self.x[3:7]
-        var = e.variance
+        pvar, vvar = e.position_variance, e.velocity_variance
         return {
             "stateEstimate.x": float(e.pos[0]),
             "stateEstimate.y": float(e.pos[1]),
@@ -72,9 +75,14 @@ class Telemetry:
             "stateEstimate.qy": float(y),
             "stateEstimate.qz": float(z),
             "stateEstimate.qw": float(w),
-            "kalman.varPX": float(var[0]),
-            "kalman.varPY": float(var[1]),
-            "kalman.varPZ": float(var[2]),
+            "kalman.varX": float(pvar[0]),
+            "kalman.varY": float(pvar[1]),
+            "kalman.varZ": float(pvar[2]),
+            "kalman.varPX": float(vvar[0]),
+            "kalman.varPY": float(vvar[1]),
+            "kalman.varPZ": float(vvar[2]),
+            "lighthouse.status": float(e.lh_status),
+            "lighthouse.bsActive": float(e.lh_active),
             "pm.vbat": self.vbat,
         }
 

@@ -9,11 +9,14 @@ Interface (used by the simulator sequences and the CRTP-over-UDP ``sim-server``)
     cf.setpoint_full_state(pos, vel, acc, quat_xyzw, rates_radps)   # values as decoded onboard
     cf.setpoint_position(x, y, z, yaw_deg)
     cf.setpoint_stop(); cf.notify_setpoint_stop(remain_valid_ms)
-    cf.hl_takeoff(height_m, duration_s); cf.hl_land(height_m, duration_s)
+    cf.hl_takeoff(height_m, duration_s, yaw_rad=0.0); cf.hl_land(height_m, duration_s, yaw_rad=0.0)
     cf.hl_go_to(x, y, z, yaw_rad, duration_s, relative=False); cf.hl_stop()
-    cf.set_param(name, value); cf.get_param(name)   # stabilizer.controller, commander.enHighLevel,
-                                                     # kalman.resetEstimation
-    cf.estimate() -> dict  (stateEstimate.x/y/z/vx/vy/vz/qx/qy/qz/qw, kalman.varPX/PY/PZ, pm.vbat)
+                                          # hl_*: 0, or errno.EBUSY when the supervisor refuses
+    cf.arm(do_arm) -> bool; cf.supervisor_info() -> int (supervisor.info bits)
+    cf.emergency_stop(); cf.emergency_stop_watchdog(); cf.reboot()
+    cf.set_param(name, value); cf.get_param(name)   # the firmware parameter table, see
+    cf.param_table                                   # magnasketch.firmware.params
+    cf.estimate() -> dict  (stateEstimate.*, kalman variances, pm.vbat: see sim.telemetry)
     cf.motors() -> (4,) PWM ratios in [0, 1];  cf.true_state() -> (13,) [r, q (wxyz), v, w]
     cf.contact() -> dict(tip=(x, y, z), normal_force_N=..., inking=bool)
     cf.crashed, cf.status;  cf.board.render_png(path);  cf.log_row(mode) -> FLIGHTLOG_HEADER row
@@ -28,8 +31,17 @@ setpoints are lost with probability ``sim.radio_loss``). Crash rules: tilt beyon
 hitting the board faster than ``sim.crash_speed_mps``, leaving ``flight.volume_min/max_m``; after
 a crash the motors stay off and ``status`` says why.
 
-:func:`quantize_full_state` applies what the radio transport does to a full-state setpoint (int16
-of mm, mm/s, mm/s^2 and mrad/s, truncated; the quaternion through cflib's 32-bit compression).
+The supervisor (:mod:`magnasketch.firmware.supervisor`) runs every 10 ms: with
+``sim.motors_require_arming`` the drone must be armed (:meth:`arm`) before its motors run (setpoints
+are zeroed, high-level commands refused with ``EBUSY``), else it arms itself. A crash, a tumble,
+the commander watchdog's shut-down in flight, an emergency stop or the emergency-stop watchdog
+lock it (motors off, every command ignored) until :meth:`reboot`. Parameters written with
+:meth:`set_param` change what the controllers use (``ctrlMel.*`` rebuilds the Mellinger gains,
+``posCtlPid.*`` the position PID's).
+
+:func:`quantize_full_state` (from :mod:`magnasketch.crtp.codec`) applies what the radio does to a
+full-state setpoint (int16 of mm, mm/s, mm/s^2 and mrad/s, truncated; the quaternion through
+cflib's 32-bit compression).
 
 Everything is in the board frame (x right, y up, z up, m; z = 0 is "stylus tip just touches the
 board" for a level drone). The floor: the drone starts, and lands, standing on the board on its
@@ -41,7 +53,6 @@ through the firmware's power distribution and the motor curve of :mod:`magnasket
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 
@@ -53,13 +64,15 @@ from magnasketch.firmware.commander import (
     FULL_STATE,
     LEVEL,
     NULL,
-    POSITION,
     Commander,
     Setpoint,
 )
-from magnasketch.firmware.mellinger import N_MEL_STATE, mellinger_gains, mellinger_reset
+from magnasketch.firmware.interface import CONTROLLERS, RadioInterface
+from magnasketch.firmware.mellinger import N_MEL_STATE, mellinger_reset
+from magnasketch.firmware.params import ParamTable, default_values, mellinger_gains_from
 from magnasketch.firmware.pid import N_ATT_STATE, PositionController, attitude_gains
 from magnasketch.firmware.power import hover_pwm, motor_params
+from magnasketch.firmware.supervisor import Supervisor
 from magnasketch.model import params as P
 from magnasketch.sim.board import InkBoard
 from magnasketch.sim.sensors import LighthouseEstimator
@@ -68,7 +81,6 @@ from magnasketch.sim.transport import Radio, quantize_full_state
 
 __all__ = ["VirtualCrazyflie", "quantize_full_state", "CONTROLLERS"]
 
-CONTROLLERS = {"pid": 1, "mellinger": 2}
 FRAME_HZ = 100.0
 
 
@@ -77,7 +89,7 @@ def _yaw_of_quat_xyzw(q: np.ndarray) -> float:
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-class VirtualCrazyflie(Telemetry):
+class VirtualCrazyflie(Telemetry, RadioInterface):
     """A simulated Crazyflie standing on the board at ``start_xy`` (see the module doc)."""
 
     def __init__(
@@ -110,7 +122,7 @@ class VirtualCrazyflie(Telemetry):
         self.floor_z = sc.floor_z_m + self.board_offset_m  # the drone stands on the real board
         self.x[0], self.x[1], self.x[2], self.x[3] = start_xy[0], start_xy[1], self.floor_z, 1.0
         self.controller = controller
-        self.commander = Commander()
+        self.commander = Commander(lock_on_watchdog=False)
         self.estimator = LighthouseEstimator(
             sc, noise, self.rng, 1.0 / FRAME_HZ, (cfg.board.width_m, cfg.board.height_m),
             cfg.flight.board_grid,
@@ -119,9 +131,12 @@ class VirtualCrazyflie(Telemetry):
         self.att_g = attitude_gains(sc)
         self.att_s = np.zeros(N_ATT_STATE)
         weight = float(self.p[P.MASS] * self.p[P.GRAV])
-        self.mel_g = mellinger_gains(
-            sc, float(self.p[P.MASS]), hover_pwm(sc, self.model.kt_N, weight) / weight
-        )
+        self.param_table = ParamTable(default_values(
+            sc, CONTROLLERS[controller], float(self.p[P.MASS]),
+            hover_pwm(sc, self.model.kt_N, weight) / weight,
+        ))  # fmt: skip
+        self.mel_g = mellinger_gains_from(self.param_table.values)
+        self._apply_params()
         self.mel_s = np.zeros(N_MEL_STATE)
         mellinger_reset(self.mel_s)
         self.motor_p = motor_params(sc, self.model.kt_N)
@@ -136,12 +151,10 @@ class VirtualCrazyflie(Telemetry):
         self._last_contact = np.zeros(S.N_OUT)
         self.radio = Radio(sc, self.rng)
         self._motor_on_s = 0.0
-        self.params: dict[str, float] = {
-            "stabilizer.controller": float(CONTROLLERS[controller]),
-            "commander.enHighLevel": 1.0,
-            "kalman.resetEstimation": 0.0,
-            "posCtlPid.thrustBase": float(sc.thrust_base_pwm),
-        }
+        self._motors_ran = False
+        self.start_xy = (float(start_xy[0]), float(start_xy[1]))
+        self.supervisor = Supervisor(sc.motors_require_arming)
+        self.supervisor.boot(0.0)
         self.crashed = False
         self.status = "ok"
         self.max_normal_N = 0.0
@@ -187,6 +200,7 @@ class VirtualCrazyflie(Telemetry):
         self.tick += k
         if self.pwm.any():
             self._motor_on_s += k * self.h
+            self._motors_ran = True
         self.board.add(out[:, S.O_TIPX], out[:, S.O_TIPY], out[:, S.O_GAP])
         self._last_contact[:] = out[k - 1]
         self.max_normal_N = max(self.max_normal_N, float(out[:, S.O_NORMAL].max()))
@@ -212,12 +226,17 @@ class VirtualCrazyflie(Telemetry):
             self.crashed = True
             self.status = f"crashed: {reason} at t = {self.t:.2f} s"
             self.pwm[:] = 0.0
+            self.supervisor.crash()
+            self.commander.locked = True
 
     def abort(self, status: str) -> None:
-        """End the flight here: motors off from now on, ``status`` as given."""
+        """End the flight here: motors off from now on (the supervisor locked), ``status`` as
+        given."""
         self.crashed = True
         self.status = status
         self.pwm[:] = 0.0
+        self.supervisor.lock("abort")
+        self.commander.locked = True
 
     # ------------------------------------------------------------------ firmware frame (100 Hz)
     def _frame(self) -> None:
@@ -227,9 +246,10 @@ class VirtualCrazyflie(Telemetry):
         yaw = self._yaw_true()
         self.commander.tell_state(pos, vel, yaw)
         sp = self.commander.step(t)
+        self._supervise(t, sp)
+        if not self.supervisor.can_fly:
+            sp = Setpoint(NULL)  # supervisorOverrideSetpoint: motors off
         self.sp = sp
-        if self.commander.locked and self.status == "ok":
-            self.status = f"locked: no setpoint for 2 s while flying (watchdog) at t = {t:.2f} s"
 
         changed = sp.mode != self._prev_mode
         self._prev_mode = sp.mode
@@ -244,6 +264,27 @@ class VirtualCrazyflie(Telemetry):
             self._pid_frame(sp, pos, vel, yaw)
         else:
             self._mellinger_frame(sp, pos, vel, yaw)
+
+    def _supervise(self, t: float, sp: Setpoint) -> None:
+        """The supervisor's step, with what the firmware feeds it; a lock reaches the commander."""
+        sup, cmd = self.supervisor, self.commander
+        thrust_g = float(self.p[P.KT] * self.u.sum() / (self.p[P.MASS] * self.p[P.GRAV]))
+        w, x, y, _ = self.x[3:7]
+        on_floor = self.x[2] <= self.floor_z + 1e-4
+        acc_z = thrust_g + (1 - 2 * (x * x + y * y)) if on_floor else thrust_g
+        was = sup.locked
+        sup.update(t, self._motors_ran, acc_z, not on_floor and thrust_g < 0.1,
+                   t - cmd.stamp, cmd.wdt_shutdown)  # fmt: skip
+        self._motors_ran = False
+        if sup.locked and not was:
+            cmd.locked = True
+            cmd.planner.stop()
+            if self.status == "ok":
+                why = {
+                    "watchdog": "no setpoint for 2 s while flying (watchdog)",
+                    "tumbled": "tumbled",
+                }.get(sup.lock_reason, sup.lock_reason)
+                self.status = f"locked: {why} at t = {t:.2f} s"
 
     def _reset_controllers(self) -> None:
         self.poscon.reset()
@@ -281,85 +322,38 @@ class VirtualCrazyflie(Telemetry):
         c[S.C_EST + 3 : S.C_EST + 6] = vel
         c[S.C_XYABS] = 0.0 if sp.kind == LEVEL else 1.0
 
-    # ------------------------------------------------------------------ commander inputs
-    def _send(self, fn: Callable[[], object], streamed: bool = False) -> None:
-        self.radio.send(self.t, fn, streamed)
-
-    def setpoint_full_state(
-        self,
-        pos: np.ndarray,
-        vel: np.ndarray,
-        acc: np.ndarray,
-        quat_xyzw: np.ndarray,
-        rates_radps: np.ndarray,
-    ) -> None:
-        """A streamed full-state setpoint (values as decoded onboard, see quantize_full_state)."""
-        sp = Setpoint(FULL_STATE, pos, vel, acc, quat=quat_xyzw, rates=rates_radps)
-        self._send(lambda: self.commander.set_lowlevel(sp, self.t), streamed=True)
-
-    def setpoint_position(self, x: float, y: float, z: float, yaw_deg: float) -> None:
-        """A streamed position setpoint (m, deg)."""
-        sp = Setpoint(POSITION, np.array([x, y, z], float), yaw=math.radians(yaw_deg))
-        self._send(lambda: self.commander.set_lowlevel(sp, self.t), streamed=True)
-
-    def setpoint_stop(self) -> None:
-        """The stop setpoint: motors off immediately (a drone in the air falls)."""
-        self._send(lambda: self.commander.set_lowlevel(Setpoint(NULL), self.t))
-
-    def notify_setpoint_stop(self, remain_valid_ms: float = 0.0) -> None:
-        """Streaming stops: hand priority back to the high-level commander."""
-        self._send(lambda: self.commander.notify_setpoint_stop(remain_valid_ms, self.t))
-
-    def hl_takeoff(self, height_m: float, duration_s: float) -> None:
-        """High-level take-off to absolute ``height_m`` (board frame z) in ``duration_s``."""
-        self._send(lambda: self.commander.planner.takeoff(height_m, duration_s, self.t))
-
-    def hl_land(self, height_m: float, duration_s: float) -> None:
-        """High-level landing to absolute ``height_m``, then motors off."""
-        self._send(lambda: self.commander.planner.land(height_m, duration_s, self.t))
-
-    def hl_go_to(
-        self,
-        x: float,
-        y: float,
-        z: float,
-        yaw_rad: float,
-        duration_s: float,
-        relative: bool = False,
-    ) -> None:
-        """High-level go_to (m, rad, s)."""
-        self._send(
-            lambda: self.commander.planner.go_to(x, y, z, yaw_rad, duration_s, self.t, relative)
+    # ------------------------------------------------------------------ reboot
+    def reboot(self) -> None:
+        """Power-cycle the drone: motors off, standing level on the board where it is (at its
+        start if it is outside the flight volume), the firmware from scratch (supervisor
+        unlocked, commander and planner idle, controllers and estimator reset, parameters at their
+        defaults and then the stored ones, commands in flight lost). The clock and the ink stay."""
+        sc, fl = self.cfg.sim, self.cfg.flight
+        xy = self.x[0:2].copy()
+        inside = np.all(xy >= np.array(fl.volume_min_m[:2])) and np.all(
+            xy <= np.array(fl.volume_max_m[:2])
         )
-
-    def hl_start_trajectory(self, pieces: list[tuple[float, np.ndarray]]) -> None:
-        """Start an uploaded piecewise-polynomial trajectory (board frame, absolute)."""
-        self._send(lambda: self.commander.planner.start_trajectory(pieces, self.t))
-
-    def hl_stop(self) -> None:
-        """High-level stop: the planner asks for motors off."""
-        self._send(self.commander.planner.stop)
-
-    def set_param(self, name: str, value: float) -> None:
-        """Set a firmware parameter (KeyError for unknown names)."""
-        if name not in self.params:
-            raise KeyError(f"unknown parameter {name}")
-        v = float(value)
-        if name == "stabilizer.controller":
-            names = {1: "pid", 2: "mellinger"}
-            if int(v) not in names:
-                raise ValueError("stabilizer.controller must be 1 (PID) or 2 (Mellinger)")
-            self.controller = names[int(v)]
-            self._reset_controllers()
-        elif name == "posCtlPid.thrustBase":
-            if not 0 <= v <= 65535:
-                raise ValueError("posCtlPid.thrustBase must be 0..65535")
-            self.poscon.thrust_base = v
-        elif name == "kalman.resetEstimation" and v != 0:
-            self.estimator.reset()
-            v = 0.0
-        self.params[name] = v
-
-    def get_param(self, name: str) -> float:
-        """Read a firmware parameter (KeyError for unknown names)."""
-        return self.params[name]
+        if not inside or not np.all(np.isfinite(self.x)):
+            xy = np.array(self.start_xy)
+        yaw = self._yaw_true() if np.all(np.isfinite(self.x[3:7])) else 0.0
+        self.x = np.zeros(13)
+        self.x[0:2], self.x[2] = xy, self.floor_z
+        self.x[3], self.x[6] = math.cos(yaw / 2), math.sin(yaw / 2)
+        self.pwm[:] = 0.0
+        self.u[:] = 0.0
+        self.mode = S.MODE_OFF
+        self._prev_mode = None
+        self.sp = Setpoint(NULL)
+        self.crashed = False
+        self.status = "ok"
+        self.radio = Radio(sc, self.rng)
+        self.commander = Commander(lock_on_watchdog=False)
+        self.supervisor = Supervisor(sc.motors_require_arming)
+        self.supervisor.boot(self.t)
+        self.param_table.reboot()
+        self._apply_params()
+        self._reset_controllers()
+        self.estimator.reset()
+        pos, vel = self.estimator.update(self.x[0:3], self.x[7:10])
+        self.commander.tell_state(pos, vel, self._yaw_true())
+        self._last_contact[:] = self._contact_now()

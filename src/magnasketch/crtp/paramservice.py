@@ -1,0 +1,178 @@
+"""The parameter service of the virtual Crazyflie (CRTP port 2, protocol v2: 16-bit ids).
+
+Channels (``param_logic.c``, cflib's ``param.py``): 0 TOC, 1 read ``[id, status 0, value]``,
+2 write ``[id, value]`` answered with the value now held, 3 misc: set by name
+``[0, group\\0name\\0, type, value]`` (answered ``[0, group\\0name\\0, error]``), extended type
+(v1 ``[2, id, type]``, v2 ``[7, id, 0, type]``; 1 = persistent), persistent store ``[3, id, error]``,
+persistent state ``[4, id, 1 stored | 0 not, default (, stored)]`` or ``[4, id, ENOENT]``,
+persistent clear ``[5, id, error]``, default value (v1 ``[6, id, value]``, v2 ``[8, id, 0, value]``).
+
+Values live in the vehicle (``get_param`` / ``set_param``) and, for a vehicle without a firmware
+parameter table (the kinematic stand-in), in this service's own table with the stock defaults.
+"""
+
+from __future__ import annotations
+
+import errno
+import struct
+from typing import TYPE_CHECKING
+
+from magnasketch.config.sim import SimConfig
+from magnasketch.crtp.codec import PORT_PARAM
+from magnasketch.crtp.record import Received
+from magnasketch.crtp.toc import (
+    EXTENDED_PERSISTENT,
+    PARAM_PACK,
+    PARAM_VARS,
+    pack_value,
+    toc_entry,
+    toc_reply,
+)
+from magnasketch.firmware.params import ParamTable, default_values
+
+if TYPE_CHECKING:
+    from magnasketch.crtp.server import VirtualCrazyflieServer
+
+MISC_SETBYNAME, MISC_EXT_TYPE, MISC_STORE, MISC_STATE, MISC_CLEAR = 0, 2, 3, 4, 5
+MISC_DEFAULT, MISC_EXT_TYPE_V2, MISC_DEFAULT_V2 = 6, 7, 8
+PERSISTENT_NOT_STORED, PERSISTENT_STORED = 0, 1
+
+
+class ParamService:
+    """Parameter TOC, read, write and the misc channel."""
+
+    def __init__(self, srv: VirtualCrazyflieServer) -> None:
+        self.srv = srv
+        self.entries = [toc_entry(p.name, p.type_byte) for p in PARAM_VARS]
+        self.index = {p.name: i for i, p in enumerate(PARAM_VARS)}
+        self.values = {"sim.virtual": 1.0}
+        table = getattr(srv.vehicle, "param_table", None)
+        self.own_table = not isinstance(table, ParamTable)
+        self.table: ParamTable = (
+            ParamTable(default_values(SimConfig())) if self.own_table else table  # type: ignore[assignment]
+        )
+
+    def value(self, i: int) -> float:
+        """The current value of parameter ``i``."""
+        p = PARAM_VARS[i]
+        if not p.vehicle:
+            return self.values.get(p.name, 0.0)
+        try:
+            return float(self.srv.vehicle.get_param(p.name))
+        except (KeyError, AttributeError):
+            return self.table.get(p.name) if p.name in self.table else 0.0
+
+    def _write(self, i: int, v: float) -> None:
+        p = PARAM_VARS[i]
+        srv = self.srv
+        try:
+            if p.vehicle:
+                srv.vehicle.set_param(p.name, v)
+                if self.own_table and p.name in self.table:
+                    self.table.set(p.name, v)
+        except (KeyError, ValueError):
+            return  # the firmware keeps its value; the reply says which
+        srv.record.add(Received(srv.sim_time(), "param", (p.name, float(v)), srv.airborne()))
+
+    def handle(self, ch: int, data: bytes) -> None:
+        """One packet on the parameter port."""
+        srv = self.srv
+        if ch == 0:
+            toc_reply(PORT_PARAM, srv, data, self.entries)
+            return
+        if ch == 3:
+            with srv._lock:
+                self._misc(data)
+            return
+        if len(data) < 2:
+            return
+        idx = data[0] | (data[1] << 8)
+        if idx >= len(PARAM_VARS):
+            return
+        p = PARAM_VARS[idx]
+        pack = PARAM_PACK[p.ctype]
+        with srv._lock:
+            if ch == 1:  # read: id, status, value
+                srv.send(PORT_PARAM, 1, data[:2] + b"\0" + pack_value(pack, self.value(idx)))
+            elif ch == 2 and not p.readonly:  # write: id, value; answered with the new value
+                n = struct.calcsize(pack)
+                if len(data) < 2 + n:
+                    return
+                (v,) = struct.unpack(pack, bytes(data[2 : 2 + n]))
+                self._write(idx, float(v))
+                srv.send(PORT_PARAM, 2, data[:2] + pack_value(pack, self.value(idx)))
+
+    def _misc(self, data: bytes) -> None:
+        if not data:
+            return
+        cmd = data[0]
+        if cmd == MISC_SETBYNAME:
+            self._set_by_name(data)
+            return
+        if len(data) < 3:
+            return
+        head = bytes(data[:3])
+        idx = data[1] | (data[2] << 8)
+        send = lambda body: self.srv.send(PORT_PARAM, 3, head + body)  # noqa: E731
+        if idx >= len(PARAM_VARS):
+            send(bytes([errno.ENOENT]))
+            return
+        p = PARAM_VARS[idx]
+        pack = PARAM_PACK[p.ctype]
+        ext = EXTENDED_PERSISTENT if p.persistent else 0
+        if cmd == MISC_EXT_TYPE:
+            send(bytes([ext]))
+        elif cmd == MISC_EXT_TYPE_V2:
+            send(bytes([0, ext]))
+        elif cmd in (MISC_DEFAULT, MISC_DEFAULT_V2):
+            if p.name not in self.table:
+                send(bytes([errno.ENOENT]))
+                return
+            body = pack_value(pack, self.table.defaults[p.name])
+            send(body if cmd == MISC_DEFAULT else b"\0" + body)
+        elif cmd in (MISC_STORE, MISC_CLEAR):
+            if not p.persistent:
+                send(bytes([errno.EINVAL]))
+                return
+            if cmd == MISC_STORE:
+                if self.own_table:  # the stand-in holds its values itself
+                    self.table.set(p.name, self.value(idx))
+                ok = self.table.store(p.name)
+            else:
+                ok = self.table.clear(p.name)
+            send(bytes([0 if ok else errno.EIO]))
+        elif cmd == MISC_STATE:
+            if not p.persistent:
+                send(bytes([errno.ENOENT]))
+                return
+            stored, default, value = self.table.state(p.name)
+            if stored:
+                assert value is not None
+                send(
+                    bytes([PERSISTENT_STORED]) + pack_value(pack, default) + pack_value(pack, value)
+                )
+            else:
+                send(bytes([PERSISTENT_NOT_STORED]) + pack_value(pack, default))
+
+    def _set_by_name(self, data: bytes) -> None:
+        """``[0, group\\0name\\0, type, value]`` -> ``[0, group\\0name\\0, error]``."""
+        body = bytes(data[1:])
+        parts = body.split(b"\0", 2)
+        if len(parts) < 3 or not parts[2]:
+            return
+        name_bytes = parts[0] + b"\0" + parts[1] + b"\0"
+        name = f"{parts[0].decode(errors='replace')}.{parts[1].decode(errors='replace')}"
+        ctype, raw = parts[2][0], parts[2][1:]
+        idx = self.index.get(name)
+        err = 0
+        if idx is None:
+            err = errno.ENOENT
+        elif PARAM_VARS[idx].readonly:
+            err = errno.EACCES
+        elif ctype != PARAM_VARS[idx].ctype or len(raw) < struct.calcsize(PARAM_PACK[ctype]):
+            err = errno.EINVAL
+        else:
+            pack = PARAM_PACK[ctype]
+            (v,) = struct.unpack(pack, raw[: struct.calcsize(pack)])
+            self._write(idx, float(v))
+        self.srv.send(PORT_PARAM, 3, bytes([MISC_SETBYNAME]) + name_bytes + bytes([err]))
