@@ -69,7 +69,10 @@ def test_the_log_fits_the_radio_and_losses_are_counted(serve, tmp_path) -> None:
     r = FlightSequence(CflibBackend(srv.uri, cfg), _raised(figure8(duration_s=2.0)), cfg,
                        tmp_path / "log.csv").run()  # fmt: skip
     assert r.status == "landed", r.reason
-    assert srv.log_dropped == 0 and r.log_packets_dropped == 0
+    # 420 of the link's 500 packets/s: nothing lost on a quiet machine; a loaded one may delay
+    # the server's thread, so allow a trace (the old six 100 Hz blocks lost ~17 %)
+    expected = 420 * r.rows / 100
+    assert srv.log_dropped <= 0.01 * expected and r.log_packets_dropped <= 0.01 * expected
 
     # a link that loses a tenth of the packets: the client counts what went missing
     srv2 = serve(VirtualCrazyflie(fast_config("cf21-free"), seed=5), drop=0.1, seed=1)

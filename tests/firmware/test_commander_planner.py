@@ -82,13 +82,19 @@ def test_lowlevel_preempts_and_notify_hands_back():
     assert sp.kind == HIGHLEVEL and np.allclose(sp.pos, [0, 0, 0.3], atol=1e-3)
 
 
-def test_notify_without_highlevel_command_shuts_down_after_remain_valid():
+def test_notify_without_highlevel_command_stops_the_motors_at_once():
+    """The streamed setpoint stopped the planner; once notify-stop relaxes the priority the
+    stopped planner writes 'motors off' (remain-valid is ignored): send the high-level command
+    first."""
     cmd = Commander()
     ll = Setpoint(FULL_STATE, pos=np.array([0.0, 0.0, 0.3]))
     cmd.set_lowlevel(ll, 5.0)
     cmd.notify_setpoint_stop(200, 5.0)
-    assert cmd.step(5.1).kind == LEVEL
-    assert cmd.step(5.21).kind == NULL
+    assert cmd.step(5.01).kind == NULL and not cmd.locked
+    cmd.set_lowlevel(ll, 6.0)
+    cmd.planner.land(0.0, 1.0, 6.0)
+    cmd.notify_setpoint_stop(0, 6.0)
+    assert cmd.step(6.01).kind == HIGHLEVEL  # the landing takes over
 
 
 def test_watchdog_levels_then_cuts():

@@ -191,3 +191,36 @@ def test_values_reach_cflib_rounded_not_truncated() -> None:
     rng = np.random.default_rng(0).uniform(-30, 30, 10000)
     assert all(int(a * 1000) == round(b * 1000) for a, b in zip(cflib_values(rng), rng, strict=True))
     assert math.isclose(cflib_values(np.array([40.0]))[0], 32.7675)
+
+
+def test_a_settings_file_with_the_retired_handover_time_still_loads(tmp_path) -> None:  # noqa: ANN001
+    from magnasketch.config import load_config
+
+    toml = tmp_path / "old.toml"
+    toml.write_text("[flight]\nhandover_valid_ms = 200\ntakeoff_height_m = 0.2\n")
+    assert load_config(toml_path=toml).flight.takeoff_height_m == 0.2
+
+
+def test_an_error_while_landing_does_not_stream_again(tmp_path) -> None:  # noqa: ANN001
+    """Once the high-level landing has the drone, a low-level setpoint would stop it (and lift
+    the drone back up): after an exception there, the flight only asks for the landing again."""
+    seq, b, v = _fly(tmp_path, _cfg())
+    sent_after = []
+    orig_send = b.send_full_state
+
+    def send(*a) -> None:  # noqa: ANN002
+        if seq._handed_over:
+            sent_after.append(a)
+        orig_send(*a)
+
+    def boom(msg: str) -> None:
+        if msg.startswith("land:"):
+            raise RuntimeError("sensor glitch while landing")
+
+    b.send_full_state = send  # type: ignore[method-assign]
+    seq._on_event = boom
+    with pytest.raises(RuntimeError, match="while landing"):
+        seq.run()
+    assert sent_after == []
+    v.advance(4.0)
+    assert not v.motors().any() and "crashed" not in v.status

@@ -58,6 +58,7 @@ def test_required_arming_refuses_take_off_and_zeroes_setpoints(cfg_arming):
     assert _z(cf) == pytest.approx(cf.floor_z) and not cf.motors().any()
     assert cf.arm(True)
     cf.advance(0.05)
+    cf.notify_setpoint_stop()  # hand over from the streamed setpoints, as cflib's examples do
     assert cf.supervisor_info() & SV.CAN_FLY and cf.hl_takeoff(0.2, 1.0) == 0
     cf.advance(2.0)
     assert _z(cf) > 0.15 and not cf.crashed

@@ -200,6 +200,8 @@ def override(cfg: Config, values: dict[str, Any], source: str = "overrides") -> 
         hints = get_type_hints(type(current))
         new = {}
         for key, raw in table.items():
+            if (sec, key) in RETIRED:
+                continue
             if (sec, key) in RENAMED:
                 key, raw = RENAMED[sec, key](raw)
             if key not in names:
@@ -226,6 +228,11 @@ RENAMED: dict[tuple[str, str], Callable[[Any], tuple[str, Any]]] = {
     ("flight", "estimator_window"): lambda v: ("estimator_settle_s", max(1.0, 0.01 * float(v))),
 }
 """Settings under an old name: (section, old key) -> value -> (new key, value)."""
+
+RETIRED: frozenset[tuple[str, str]] = frozenset({
+    ("flight", "handover_valid_ms"),  # notify-stop always sends 0 (firmware ignores it since 2022)
+})
+"""Settings that no longer exist: accepted in old files and ignored."""
 
 
 def _validate(cfg: Config, source: str) -> None:

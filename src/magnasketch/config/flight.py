@@ -101,10 +101,6 @@ class FlightConfig:
     settle_s: float = fld(0.3, "s", "wait this long after each high-level move")
     land_at_takeoff: bool = fld(True, "", "land where the drone took off (else at landing_xy_m)")
     landing_xy_m: tuple[float, float] = fld((0.0, 0.0), "m", "landing point, board frame")
-    handover_valid_ms: int = fld(
-        0, "ms", "remain-valid time sent with notify-stop (ignored since firmware 2022.01; older "
-        "firmware levels the drone out after it, so 0 as cflib's motion commander sends)"
-    )
     estimator_var_max_m2: float = fld(
         1e-3,
         "m^2",

@@ -2,15 +2,16 @@
 
 - One setpoint slot with a timestamp and the priority of whoever wrote it: disabled 0, high-level
   commander 1, streamed low-level (CRTP) 2. A write is accepted if its priority is at least the
-  current one; an accepted low-level setpoint stops (disables) the high-level planner.
+  current one; an accepted low-level setpoint stops the high-level planner.
 - ``notify_setpoint_stop(remain_valid_ms)`` relaxes the priority so the high-level commander can
-  take over, tells it the current state estimate, and ages the last low-level setpoint so that the
-  watchdog's shut-down comes ``remain_valid_ms`` later.
+  take over and tells it the current state estimate; ``remain_valid_ms`` is ignored (firmware
+  before 2022.01 backdated the last setpoint by it).
 - Watchdog on the setpoint's age: over 500 ms -> level out (x/y disabled, roll = pitch = 0, yaw
-  rate 0, z kept) and the priority drops to disabled; over 2 s -> the null setpoint (motors off).
+  rate 0, z kept; the priority stays, so a stopped high-level planner does not take over); over
+  2 s -> the null setpoint (motors off).
 - The high-level commander writes its planner's setpoint every 10 ms while it has a plan; a
-  stopped planner writes the null setpoint (``crtpCommanderHighLevelGetSetpoint``); a planner
-  disabled by a low-level setpoint writes nothing until its next command (or a stop).
+  stopped planner (also one stopped by a low-level setpoint) writes the null setpoint
+  (``crtpCommanderHighLevelGetSetpoint``) once it has the priority.
 - A watchdog shut-down of a drone that was being commanded to fly locks the commander (the
   firmware's supervisor): motors stay off and every later command is ignored until a reboot.
   With ``lock_on_watchdog=False`` the commander only reports the shut-down (``wdt_shutdown``) and
@@ -91,16 +92,15 @@ class Commander:
         if PRIO_CRTP < self.priority or self.locked:
             return False
         self.slot, self.stamp, self.priority = sp, t, PRIO_CRTP
-        self.planner.disable()
+        self.planner.stop()  # a stopped planner outputs 'motors off' once it has priority again
         return True
 
     def notify_setpoint_stop(self, remain_valid_ms: float, t: float) -> None:
-        """Hand priority back to the high-level commander (see module doc)."""
+        """Hand priority back to the high-level commander: the priority is relaxed, nothing else
+        (``remain_valid_ms`` is ignored, as since firmware 2022.01)."""
         pos, vel, yaw = self.last_state
         self.planner.tell_state(pos, vel, yaw)
         self.priority = PRIO_DISABLE
-        setback = min(WDT_SHUTDOWN_S - remain_valid_ms / 1000.0, t)
-        self.stamp = t - setback
 
     def tell_state(self, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
         """The latest state estimate (used by the planner when it is not flying)."""
@@ -128,8 +128,7 @@ class Commander:
                     self.locked = True
                     self.planner.stop()
             return Setpoint(NULL)
-        if age > WDT_STABILIZE_S:
-            self.priority = PRIO_DISABLE
+        if age > WDT_STABILIZE_S:  # the supervisor levels it out; the priority stays (2026.08)
             if self.slot.is_null:
                 return self.slot
             return Setpoint(LEVEL, pos=self.slot.pos)

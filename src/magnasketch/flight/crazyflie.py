@@ -24,7 +24,7 @@ import numpy as np
 
 from magnasketch.config import Config
 from magnasketch.errors import UserError
-from magnasketch.flight.backend import Telemetry, telemetry_row
+from magnasketch.flight.backend import LinkLost, Telemetry, telemetry_row
 from magnasketch.flight.board import BoardPose
 from magnasketch.flight.pacing import sleep_until
 from magnasketch.flight.rounding import cflib_values
@@ -114,6 +114,9 @@ class CflibBackend:
                 f"cannot connect to {self.uri}: {why}. Check that the drone is on, the URI "
                 "(radio channel/address) is right, and the Crazyradio or server is there"
             )
+        # cflib's link-statistics thread sends pings under the lock a failing send holds while
+        # cflib's error handler waits for that thread: stop it, we do not use it
+        cf.link_statistics.stop()
         names = {f"{g}.{n}" for g, d in cf.param.toc.toc.items() for n in d}
         self.virtual = "sim.virtual" in names
         self._start_logs()
@@ -165,7 +168,8 @@ class CflibBackend:
             self._last_ts[lc.name] = ts
             if last is not None:
                 gap = (ts - last) & 0xFFFFFF  # the firmware's 24-bit ms tick wraps
-                self._dropped += max(0, int(round(gap / lc.period_in_ms)) - 1)
+                if gap < 0x800000:  # a larger one is a packet out of order, not a loss
+                    self._dropped += max(0, int(round(gap / lc.period_in_ms)) - 1)
 
     def dropped_log_packets(self) -> int:
         """Log packets missing from the blocks' timestamp sequence so far."""
@@ -257,6 +261,7 @@ class CflibBackend:
     # ----- commands -----
     def set_param(self, name: str, value: float) -> None:
         """Set a parameter and wait (2 s at most) for the drone to echo it."""
+        self._check_link()
         group, _, short = name.partition(".")
         if name in OPTIONAL_PARAMS and self.cf.param.toc.get_element(group, short) is None:
             return
@@ -276,14 +281,34 @@ class CflibBackend:
             self.cf.param.remove_update_callback(group=group, name=short, cb=cb)
 
     def get_param(self, name: str) -> float | None:
-        """A parameter's value as cflib last read it (None if the drone has no such one)."""
+        """A parameter's value read from the drone now (1 s at most, else what cflib last read;
+        None if the drone has no such parameter). cflib's cache after a write holds the value
+        sent, not the one the drone took."""
+        self._check_link()
         group, _, short = name.partition(".")
         if self.cf.param.toc.get_element(group, short) is None:
             return None
+        got: list[str] = []
+        done = threading.Event()
+
+        def cb(n: str, v: str) -> None:
+            got.append(v)
+            done.set()
+
+        self.cf.param.add_update_callback(group=group, name=short, cb=cb)
         try:
-            return float(self.cf.param.get_value(name))
+            self.cf.param.request_param_update(name)
+            done.wait(1.0)
+            return float(got[-1] if got else self.cf.param.get_value(name))
         except (KeyError, ValueError, TypeError):
             return None
+        finally:
+            self.cf.param.remove_update_callback(group=group, name=short, cb=cb)
+
+    def _check_link(self) -> None:
+        """Nothing more goes to cflib once it reported the link broken."""
+        if self._link_err:
+            raise LinkLost(self._link_err)
 
     def supervisor_info(self) -> int | None:
         """``supervisor.info`` from the log (None if the firmware does not have it)."""
@@ -295,6 +320,7 @@ class CflibBackend:
 
     def arm(self, do_arm: bool) -> None:
         """Arming request through cflib's supervisor."""
+        self._check_link()
         self.cf.supervisor.send_arming_request(bool(do_arm))
 
     def can_upload(self) -> bool:
@@ -307,6 +333,7 @@ class CflibBackend:
 
     def send_full_state(self, pos, vel, acc, quat_xyzw, rates_radps) -> None:  # noqa: ANN001
         """Full-state setpoint (board frame in; sent in the world frame, rounded to mm)."""
+        self._check_link()
         b = self.board
         p = cflib_values(b.pos_to_world(pos))
         v, a = cflib_values(b.vec_to_world(np.stack([vel, acc]), at_board=pos))
@@ -316,15 +343,23 @@ class CflibBackend:
 
     def notify_setpoint_stop(self, remain_valid_ms: int) -> None:
         """Hand priority back to the high-level commander."""
+        self._check_link()
         self.cf.commander.send_notify_setpoint_stop(int(remain_valid_ms))
 
     def hl_land(self, z_m: float, duration_s: float) -> None:
-        """High-level landing to a board-frame height, keeping the current yaw."""
-        if self.cf is not None:
-            self.cf.high_level_commander.land(z_m + self.board.origin_m[2], duration_s, yaw=None)
+        """High-level landing to a board-frame height (at the drone's place, through the board
+        map), keeping the current yaw."""
+        if self.cf is None:
+            return
+        self._check_link()
+        tel = self.telemetry()
+        xy = tel.pos[:2] if tel is not None else np.zeros(2)
+        z_w = float(self.board.pos_to_world(np.array([xy[0], xy[1], z_m]))[2])
+        self.cf.high_level_commander.land(z_w, duration_s, yaw=None)
 
     def hl_stop(self) -> None:
         """High-level stop (motors off): the sequence sends it only once landed."""
+        self._check_link()
         self.cf.high_level_commander.stop()
 
     def log_row(self, mode: int, t_s: float, sp_pos, sp_vel, tel) -> list[float]:  # noqa: ANN001

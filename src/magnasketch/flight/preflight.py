@@ -25,10 +25,12 @@ from magnasketch.flight.backend import Backend, Telemetry
 
 CONTROLLERS = {"pid": 1, "mellinger": 2}
 """``stabilizer.controller`` values."""
+STEADY_SHARE = 0.1
+"""The position variances must vary less than this share of the limit while settling."""
 
 # supervisor.info bits (crazyflie-firmware supervisor.c)
-CAN_BE_ARMED, IS_ARMED, AUTO_ARM, CAN_FLY, IS_FLYING, IS_TUMBLED, IS_LOCKED, IS_CRASHED = (
-    1 << i for i in range(8)
+CAN_BE_ARMED, IS_ARMED, AUTO_ARM, CAN_FLY, IS_FLYING, IS_TUMBLED, IS_LOCKED, IS_CRASHED, HL_ACTIVE = (
+    1 << i for i in range(9)
 )
 
 ASSUMED_GAINS: dict[str, tuple[str, int]] = {
@@ -54,7 +56,7 @@ def supervisor_problem(bits: int) -> str | None:
     if bits & IS_LOCKED:
         return "the drone is locked after a crash or an emergency stop: reboot it"
     if bits & IS_CRASHED:
-        return "the drone reports a crash: put it upright and reboot it"
+        return "the drone reports a crash: put it upright, then send a crash recovery or reboot it"
     if bits & IS_TUMBLED:
         return "the drone is tumbled: put it upright on the board"
     if bits & IS_FLYING:
@@ -67,6 +69,11 @@ def supervisor_problem(bits: int) -> str | None:
 def needs_arming(bits: int) -> bool:
     """True when the motors must be armed before they run (firmware that requires arming)."""
     return not bits & IS_ARMED and not bits & CAN_FLY
+
+
+def ready_to_fly(bits: int) -> bool:
+    """Armed (or auto-armed) and past the supervisor's arming state."""
+    return bool(bits & CAN_FLY)
 
 
 @dataclass
@@ -181,7 +188,7 @@ def wait_estimator(
             good_since, var_lo, var_hi = now, tel.var.copy(), tel.var.copy()
         else:
             var_lo, var_hi = np.minimum(var_lo, tel.var), np.maximum(var_hi, tel.var)
-            if np.any(var_hi - var_lo >= fc.estimator_var_max_m2):
+            if np.any(var_hi - var_lo >= STEADY_SHARE * fc.estimator_var_max_m2):
                 good_since = None
             elif now - good_since >= fc.estimator_settle_s:
                 return tel

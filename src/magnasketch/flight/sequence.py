@@ -39,8 +39,11 @@ from magnasketch.flight.moves import min_jerk, move_duration, yaw_of_xyzw, yaw_q
 from magnasketch.flight.pacing import PacingStats, pacing_stats
 from magnasketch.flight.preflight import (
     CONTROLLERS,
+    HL_ACTIVE,
+    IS_FLYING,
     ParamPlan,
     needs_arming,
+    ready_to_fly,
     supervisor_problem,
     wait_estimator,
 )
@@ -51,6 +54,11 @@ from magnasketch.trajectory import Trajectory
 _NO_REF = np.full(3, math.nan)
 LEFT_GROUND_FRACTION = 0.5
 """After the take-off the estimate must have risen this share of the take-off height."""
+SUPERVISOR_SETTLE_S = 0.5
+"""A supervisor state that refuses take-off must last this long before the flight believes it."""
+HANDOVER_GAP_S = 0.05
+"""Between the high-level landing and the notify-stop: the firmware queues the command to its
+high-level task, and a notify-stop first would let the stopped planner output 'motors off'."""
 MONITORED = ("takeoff", "goto", "descend", "hold", "draw")
 """Phases in which a fault (battery, volume, position fix) starts an abort."""
 
@@ -128,6 +136,9 @@ class FlightSequence:
         self._armed_here = False
         self._land_in_place = False
         self._link_ok = True
+        self._handed_over = False  # the high-level landing has the drone
+        self._on_ground = False  # the landing ended with the estimate on the ground
+        self._log_error: str | None = None
 
     # ----- public -----
     @property
@@ -170,11 +181,15 @@ class FlightSequence:
                 self._emergency_land(reason)
             raise
         finally:
-            self._put_back()
-            self._log.close()
-            self.result.log_packets_dropped = self.backend.dropped_log_packets()
-            self.backend.close()
-            self.result.pacing = pacing_stats(np.asarray(self._send_times))
+            try:
+                self._put_back()
+            finally:
+                try:
+                    self._log.close()
+                finally:
+                    self.result.log_packets_dropped = self.backend.dropped_log_packets()
+                    self.backend.close()
+                    self.result.pacing = pacing_stats(np.asarray(self._send_times))
         return self.result
 
     # ----- on the ground -----
@@ -209,40 +224,58 @@ class FlightSequence:
         return tel
 
     def _arm(self) -> None:
-        bits = self.backend.supervisor_info()
+        """Refuse a drone the supervisor will not fly (re-sampled 0.5 s: it passes through short
+        states while it checks itself), arm it where the firmware needs that, and wait until it
+        can fly."""
+        b = self.backend
+        bits = b.supervisor_info()
         if bits is None:
             return  # firmware without a supervisor report: the take-off check still applies
+        t_end = b.clock() + SUPERVISOR_SETTLE_S
+        while supervisor_problem(bits) and b.clock() < t_end:
+            self._tick()
+            bits = b.supervisor_info() or 0
         why = supervisor_problem(bits)
         if why:
             raise UserError(f"not taking off: {why}")
         if needs_arming(bits):
-            self.backend.arm(True)
+            b.arm(True)
             self._armed_here = True
-            t_end = self.backend.clock() + 1.0
-            while self.backend.clock() < t_end:
-                self._tick()
-                bits = self.backend.supervisor_info() or 0
-                if not needs_arming(bits):
-                    self._event("armed")
-                    return
-            raise UserError(
-                f"the drone did not arm (supervisor.info = 0x{bits:04x}): check the battery and "
-                "that it stands level and still"
-            )
+        t_end = b.clock() + 1.0
+        while not ready_to_fly(bits):
+            if b.clock() > t_end:
+                raise UserError(
+                    f"the drone did not arm (supervisor.info = 0x{bits:04x}): check the battery "
+                    "and that it stands level and still"
+                )
+            self._tick()
+            bits = b.supervisor_info() or 0
+        if self._armed_here:
+            self._event("armed")
 
     def _put_back(self) -> None:
-        """On the ground with the link up: disarm what was armed, restore the parameters."""
+        """On the ground with the link up: disarm what was armed (once the supervisor no longer
+        counts the drone as flying), restore the parameters. Never raises: the flight's own
+        outcome or error is what counts."""
         if self._airborne or not self._link_ok:
             return
         try:
-            if self._armed_here:
+            if self._armed_here and self._on_ground:
+                t_end = self.backend.clock() + 3.0
+                while (self.backend.supervisor_info() or 0) & IS_FLYING:
+                    if self.backend.clock() > t_end:
+                        raise UserError("the supervisor still counts it as flying: not disarming")
+                    self._tick()
                 self.backend.arm(False)
                 self._event("disarmed")
+        except BaseException as e:  # noqa: BLE001
+            self._event(f"not disarmed: {e}")
+        try:
             if self._params_written:
                 done = self._params.restore(self.backend)
                 if done:
                     self._event("restored " + ", ".join(done))
-        except (LinkLost, UserError) as e:
+        except BaseException as e:  # noqa: BLE001
             self._event(f"could not restore the parameters: {e}")
 
     # ----- phases -----
@@ -466,13 +499,16 @@ class FlightSequence:
         # with the motors stopped by the drone itself, whatever happens to the link
         tel = self._latest()
         dur = max(float(tel.pos[2] - self._start[2]) / fc.land_speed_mps, 0.5)
+        self._mode = "land"
         self.backend.hl_land(float(self._start[2]), dur)
+        self._handed_over = True
+        self._wait(HANDOVER_GAP_S)  # the last streamed setpoint holds meanwhile (0.5 s watchdog)
         self.backend.notify_setpoint_stop(0)
         self._streaming = False
-        self._mode = "land"
         self._sp_pos = np.array([xy[0], xy[1], self._start[2]])
         self._sp_vel = np.full(3, math.nan)
         self._event(f"land: {dur:.2f} s (high-level, keeping the heading)")
+        self._confirm_landing(dur)
         self._wait(dur + fc.settle_s)
         self._mode = "landed"
         t_end = self.backend.clock() + 5.0
@@ -485,8 +521,21 @@ class FlightSequence:
             self._tick()
         self.backend.hl_stop()
         self._airborne = False
+        self._on_ground = True
         self._event("landed")
         self._wait(0.1)
+
+    def _confirm_landing(self, dur: float) -> None:
+        """Where the supervisor reports it, check that the high-level commander has taken over
+        (within 0.3 s); if not, send the landing again (the priority is relaxed by now)."""
+        t_end = self.backend.clock() + 0.3
+        while self.backend.clock() < t_end:
+            bits = self.backend.supervisor_info()
+            if bits is None or bits & HL_ACTIVE:
+                return
+            self._tick()
+        self._event("the high-level commander had not taken the landing over: sent again")
+        self.backend.hl_land(float(self._start[2]), dur)
 
     def _wait(self, seconds: float) -> None:
         """Log ticks for ``seconds`` without sending anything (on the ground only)."""
@@ -498,6 +547,9 @@ class FlightSequence:
         """After an exception in the air: lift off the board and land, as cleanly as possible."""
         if self._abort_reason is None:
             self._abort_reason = reason
+        if self._handed_over:  # the drone's own landing is under way: streaming would stop it
+            self._best_effort_land()
+            return
         try:
             self._abort_lift()
             self._land()
@@ -514,6 +566,7 @@ class FlightSequence:
             return
         try:
             self.backend.hl_land(float(self._start[2]), 3.0)
+            self.backend.sleep_until(self.backend.clock() + HANDOVER_GAP_S)
             self.backend.notify_setpoint_stop(0)
         except Exception:  # noqa: BLE001 - nothing more can be done over a dead link
             pass
@@ -548,8 +601,13 @@ class FlightSequence:
         row = self.backend.log_row(
             MODES.index(self._mode), now - self._t0, self._sp_pos, self._sp_vel, tel
         )
-        self._log.write([*row[: len(FLIGHTLOG_HEADER) - REF_COLUMNS], *self._ref_pos])
-        self.result.rows += 1
+        if self._log_error is None:
+            try:
+                self._log.write([*row[: len(FLIGHTLOG_HEADER) - REF_COLUMNS], *self._ref_pos])
+                self.result.rows += 1
+            except Exception as e:  # noqa: BLE001 - disk full or gone: land, do not crash the flight
+                self._log_error = f"the log cannot be written ({e})"
+                self.request_abort(self._log_error)
         if tel is None:
             return Telemetry(t_s=now, pos=np.full(3, math.nan))
         return tel
