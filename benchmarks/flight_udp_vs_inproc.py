@@ -23,8 +23,8 @@ from scipy.ndimage import binary_dilation
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "flight"))
 from helpers import fast_config, figure8  # noqa: E402
 
+from magnasketch.board import BoardPose  # noqa: E402
 from magnasketch.crtp.server import VirtualCrazyflieServer  # noqa: E402
-from magnasketch.flight.board import BoardPose  # noqa: E402
 from magnasketch.flight.crazyflie import CflibBackend  # noqa: E402
 from magnasketch.flight.sequence import FlightSequence  # noqa: E402
 from magnasketch.flight.simbackend import SimBackend  # noqa: E402

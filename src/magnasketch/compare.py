@@ -160,7 +160,7 @@ def fly_ours(traj: Any, strokes: list[np.ndarray], cfg: Config, run_dir: Path, s
              vehicle_kwargs: dict[str, Any] | None = None,
              online: Any = None) -> tuple[dict[str, Any], Path, Path]:  # fmt: skip
     """Fly with our flight sequence on the simulator; (metrics, log path, ink path)."""
-    from magnasketch.flight.board import BoardPose
+    from magnasketch.board import BoardPose
     from magnasketch.flight.run import fly, make_backend
 
     start = (float(traj.pos[0, 0]), float(traj.pos[0, 1]))

@@ -78,7 +78,7 @@ def fly_in_sim(
     """True positions (N, 3) of the simulated drone and of its stylus tip (N, 2, board xy) at each
     streamed setpoint: the same flight sequence a real flight uses, on the built-in simulator
     without sensor noise."""
-    from magnasketch.flight.board import BoardPose
+    from magnasketch.board import BoardPose
     from magnasketch.flight.run import make_backend
     from magnasketch.flight.sequence import FlightSequence
     from magnasketch.flightlog import MODES, read_flight_log

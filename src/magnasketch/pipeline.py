@@ -233,7 +233,7 @@ def run_draw(
 
 
 def _fly(traj, drawing, cfg: Config, out: Path, uri: str, seed: int, say: Say, prog) -> None:  # type: ignore[no-untyped-def]
-    from magnasketch.flight.board import BoardPose
+    from magnasketch.board import BoardPose
     from magnasketch.flight.run import fly, make_backend
 
     board = BoardPose.from_config(cfg.flight)

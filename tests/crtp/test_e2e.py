@@ -21,8 +21,8 @@ from helpers import fast_config, figure8, with_pos
 from PIL import Image
 from scipy.ndimage import binary_dilation
 
+from magnasketch.board import BoardPose
 from magnasketch.crtp.record import MOTORS_OFF
-from magnasketch.flight.board import BoardPose
 from magnasketch.flight.crazyflie import CflibBackend
 from magnasketch.flight.run import fly
 from magnasketch.flight.sequence import FlightSequence

@@ -6,12 +6,14 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
 from helpers import fast_config, figure8, with_pos
 
-from magnasketch.flight.board import BoardPose
+from magnasketch.board import BoardPose
 from magnasketch.flight.crazyflie import CflibBackend
 from magnasketch.flight.sequence import FlightSequence
 from magnasketch.flightlog import MODES, read_flight_log
@@ -31,14 +33,17 @@ def test_link_lost_in_the_take_off_does_not_leave_it_hovering(serve, tmp_path) -
     v = VirtualCrazyflie(fast_config("cf21-free"), seed=2)
     srv = serve(v)
     backend = CflibBackend(srv.uri, cfg)
-    send = backend.send_full_state
 
-    def send_then_kill(*a) -> None:  # noqa: ANN002
-        send(*a)
-        if srv._running.is_set() and float(v.true_state()[2]) > v.floor_z + 0.03:
-            srv.kill()  # in the take-off, 3 cm up: the server goes silent, like a radio out of range
+    def kill_when_up() -> None:  # watches the drone, not the commands: any way of taking off
+        while srv._running.is_set():
+            with srv._lock:
+                up = float(v.true_state()[2]) > v.floor_z + 0.03
+            if up:
+                srv.kill()  # 3 cm up in the take-off: silent, like a radio out of range
+                return
+            time.sleep(0.002)
 
-    backend.send_full_state = send_then_kill  # type: ignore[method-assign]
+    threading.Thread(target=kill_when_up, daemon=True).start()
     r = FlightSequence(backend, _raised(figure8()), cfg, tmp_path / "log.csv").run()
     assert r.status == "link_lost" and r.took_off
     z_air = float(v.true_state()[2])

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from magnasketch.board import BoardPose, fit_board_pose, parse_board
 from magnasketch.errors import UserError
-from magnasketch.flight.board import BoardPose, fit_board_pose, parse_board
 
 
 def _rotmat_xyzw(q: np.ndarray) -> np.ndarray:
@@ -73,7 +73,7 @@ def test_fit_board_pose_refuses_collapsed_corners() -> None:
 
 
 def test_grid_fit_maps_a_smooth_positioning_error_over_the_board() -> None:
-    from magnasketch.boardfit import grid_points
+    from magnasketch.board.fit import grid_points
 
     true = BoardPose((0.52, -0.31, 0.204), math.radians(-12))
     w, h = 0.4, 0.3

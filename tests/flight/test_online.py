@@ -33,8 +33,8 @@ def test_a_step_disturbance_is_cancelled_and_corrections_stay_bounded() -> None:
 def test_the_flight_sequence_applies_the_correction(tmp_path) -> None:  # noqa: ANN001
     """Told that the drone should be 3 mm further in x than it flies, the online loop moves it:
     against the same flight told the truth, its setpoints sit ~3 mm further in x."""
+    from magnasketch.board import BoardPose
     from magnasketch.config import load_config
-    from magnasketch.flight.board import BoardPose
     from magnasketch.flight.run import fly, make_backend
     from magnasketch.flightlog import MODES, read_flight_log
     from magnasketch.sim.bench import circle_trajectory

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from helpers import figure8, with_pos
 
+from magnasketch.board import BoardPose
 from magnasketch.config import load_config
 from magnasketch.errors import UserError
 from magnasketch.flight.backend import Telemetry
-from magnasketch.flight.board import BoardPose
 from magnasketch.flight.preflight import positioning_ok
 from magnasketch.flight.safety import (
     FlightMonitor,

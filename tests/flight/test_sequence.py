@@ -194,8 +194,8 @@ def test_mellinger_uses_the_feed_forward_and_tracks_better(tmp_path) -> None:  #
 def test_calibrate_board_fits_carried_corners(tmp_path) -> None:  # noqa: ANN001
     import math
 
+    from magnasketch.board import BoardPose
     from magnasketch.config import load_config, override
-    from magnasketch.flight.board import BoardPose
     from magnasketch.flight.calibrate import calibrate_board, calibration_points
 
     cfg = override(load_config(), {"flight": {"board_grid": 2}})  # the four corners
@@ -222,8 +222,8 @@ def test_calibrate_board_fits_carried_corners(tmp_path) -> None:  # noqa: ANN001
 def test_calibrate_board_on_a_grid_writes_a_map(tmp_path) -> None:  # noqa: ANN001
     import math
 
+    from magnasketch.board import BoardPose
     from magnasketch.config import load_config
-    from magnasketch.flight.board import BoardPose
     from magnasketch.flight.calibrate import calibrate_board, calibration_points
 
     cfg = load_config()  # default: a 4 x 4 grid, a cubic map

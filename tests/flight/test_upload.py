@@ -52,8 +52,8 @@ def test_the_planner_runs_uploaded_pieces_then_holds_the_end() -> None:
 def test_an_uploaded_simulated_flight_draws(tmp_path) -> None:  # noqa: ANN001
     import dataclasses
 
+    from magnasketch.board import BoardPose
     from magnasketch.config import load_config
-    from magnasketch.flight.board import BoardPose
     from magnasketch.flight.run import fly, make_backend
     from magnasketch.sim.bench import circle_trajectory
 

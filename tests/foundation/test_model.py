@@ -7,9 +7,9 @@ import pytest
 
 from magnasketch.config import load_config
 from magnasketch.model import params as P
-from magnasketch.model.attitude import compose, difference
 from magnasketch.model.dynamics import contact_info, rk4_step, rollout, state_derivative
 from magnasketch.model.equilibrium import hover, in_contact
+from magnasketch.model.errorstate import compose, difference
 from magnasketch.model.linearize import discrete_jacobians, equilibrium_residual
 
 H = 0.01

@@ -32,7 +32,7 @@ def _xy(text: str | None, what: str) -> tuple[float, float] | None:
 def _flight_config(preset, config, controller, board, landing):  # noqa: ANN001, ANN202
     import dataclasses
 
-    from magnasketch.flight.board import BoardPose, parse_board
+    from magnasketch.board import BoardPose, parse_board
 
     cfg = get_config(preset, config)
     fc = cfg.flight

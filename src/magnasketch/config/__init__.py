@@ -14,9 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, get_args, get_type_hints
 
-from magnasketch.boardfit import MAP_TERMS
 from magnasketch.config.drawing import BoardConfig, DrawingConfig
-from magnasketch.config.flight import FlightConfig
+from magnasketch.config.flight import MAP_TERMS, FlightConfig
 from magnasketch.config.model import PAPER_KT_N, ModelParams, MPCConfig
 from magnasketch.config.planning import PlanningConfig
 from magnasketch.config.results import ResultsConfig

@@ -2,7 +2,7 @@
 
 Positions given here are in the positioning system's frame (Lighthouse / motion capture) unless the
 doc says "board frame". The board pose (``board_origin_m``, ``board_yaw_rad``) maps one to the other;
-it is applied in one place, :mod:`magnasketch.flight.board`.
+it is applied in one place, :mod:`magnasketch.board`.
 """
 
 from __future__ import annotations
@@ -10,6 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from magnasketch.config.fields import fld
+
+MAP_TERMS = (6, 10)
+"""Coefficients per axis of the board correction map: 6 = quadratic (1, x, y, x^2, xy, y^2),
+10 = cubic (then x^3, x^2 y, x y^2, y^3); board xy in m."""
 
 
 @dataclass(frozen=True)

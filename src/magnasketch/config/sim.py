@@ -99,36 +99,33 @@ class SimConfig:
     lighthouse_jitter_m: float = fld(
         0.001,
         "m",
-        "position noise SD per axis in flight, 0.63 mm RMS step-to-step (the paper's quiet logs, "
-        "sim.noisefit: 0.5-1.2 mm; Bitcraze's positioning dataset in flight: 1.1-1.8 mm)",
+        "position noise SD per axis in flight (sources: docs/positioning.md)",
     )
     lighthouse_jitter_tau_s: float = fld(
         0.045,
         "s",
-        "correlation time of that noise, 0 = white (the Kalman filter smooths it; the paper's "
-        "quiet logs: 39-52 ms, Bitcraze's dataset: lag-one correlation 0.75-0.81 at 100 Hz)",
+        "correlation time of that noise, 0 = white (the Kalman filter smooths it)",
     )
     lighthouse_jitter_axes: tuple[float, float, float] = fld(
         (1.0, 1.0, 1.0),
         "1",
         "per-axis scale of that noise, board x, y, z (the base stations' geometry makes some "
-        "axes noisier: the paper's noisiest logs have 2.7-4x more in x and z than in y)",
+        "axes noisier)",
     )
     lighthouse_field_m: float = fld(
         0.005,
         "m",
-        "position-dependent error of the positioning system, SD (Bitcraze's positioning dataset, "
-        "flights against motion capture: 3 / 5 / 9 mm apart in z at 0.1 / 0.2 / 0.5 m)",
+        "position-dependent error of the positioning system, SD",
     )
     lighthouse_field_axes: tuple[float, float, float] = fld(
         (0.85, 0.9, 1.3),
         "1",
-        "per-axis scale of that error, x, y, z (fitted 4.1 / 4.4 / 6.4 mm at 1 m, rounded)",
+        "per-axis scale of that error, x, y, z",
     )
     lighthouse_field_scale_m: float = fld(
         1.0,
         "m",
-        "wavelength of that error field (fitted with its SD to the same structure function)",
+        "wavelength of that error field",
     )
     board_calibration: str = fld(
         "grid",
@@ -141,9 +138,7 @@ class SimConfig:
     lighthouse_bias_m: float = fld(
         0.00025,
         "m",
-        "slow drift of the estimate over time, SD per axis (Bitcraze's positioning dataset: a "
-        "static drone's 1 s means move 0.05-0.18 mm in x, y over 10 s, a landed one's error "
-        "0.2-0.3 mm in a minute; benchmarks/accuracy.py reports what 0.5 mm would do)",
+        "slow drift of the estimate over time, SD per axis",
     )
     lighthouse_bias_tau_s: float = fld(30.0, "s", "correlation time of the drift")
     velocity_noise_mps: float = fld(0.003, "m/s", "white velocity-estimate noise SD per axis")

@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from magnasketch.board import BoardPose
 from magnasketch.config.sim import SimConfig
 from magnasketch.crtp.codec import (
     PORT_GENERIC,
@@ -47,7 +48,7 @@ from magnasketch.crtp.handlers import CommandHandler
 from magnasketch.crtp.logservice import LogService
 from magnasketch.crtp.paramservice import ParamService
 from magnasketch.crtp.record import CommandRecord
-from magnasketch.flight.board import BoardPose
+from magnasketch.sim.ink import render_ink
 
 DEFAULT_PORT = 19850
 PROTOCOL_VERSION = 12
@@ -162,8 +163,6 @@ class VirtualCrazyflieServer:
         if self.out_dir is None:
             return
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        from magnasketch.flight.run import render_ink
-
         with self._lock:
             render_ink(self.vehicle, self.out_dir / "ink.png")
         self.record.save(self.out_dir / "commands.jsonl")

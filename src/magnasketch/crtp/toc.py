@@ -17,9 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from magnasketch.board import BoardPose
 from magnasketch.firmware.params import PARAM_SPECS
 from magnasketch.firmware.supervisor import AUTO_ARM, CAN_BE_ARMED, CAN_FLY, IS_ARMED, IS_FLYING
-from magnasketch.flight.board import BoardPose
+from magnasketch.model.attitude import euler_deg_xyzw
 
 LOG_FLOAT, LOG_UINT16, LOG_UINT8, LOG_FP16 = 0x07, 0x02, 0x01, 0x08
 LOG_PACK = {0x01: "<B", 0x02: "<H", 0x03: "<L", 0x04: "<b", 0x05: "<h", 0x06: "<i",
@@ -143,9 +144,7 @@ def log_values(vehicle: Any, board: BoardPose, airborne: bool) -> dict[str, floa
     pos, q = board.pos_to_world(pos_b), board.quat_to_world(q_b)
     vel = board.vec_to_world(vel_b, at_board=pos_b)
     x, y, z, w = q
-    roll = math.degrees(math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
-    pitch = math.degrees(math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))))
-    yaw = math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+    roll, pitch, yaw = euler_deg_xyzw(q)
     motors = np.asarray(vehicle.motors(), float) * 65535.0
     out = {
         "stateEstimate.x": pos[0], "stateEstimate.y": pos[1], "stateEstimate.z": pos[2],

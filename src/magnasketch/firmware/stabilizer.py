@@ -35,6 +35,14 @@ F_CRASH_FLOOR = 1
 
 
 @njit(cache=True)
+def _yaw_wxyz(q):  # type: ignore[no-untyped-def]
+    """Heading (rad) of a scalar-first quaternion: numba's copy of
+    :func:`magnasketch.model.attitude.yaw_wxyz` (a Python function cannot be called from here)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+@njit(cache=True)
 def euler_legacy_deg(q):  # type: ignore[no-untyped-def]
     """(roll, legacy pitch = -pitch, yaw) in degrees from a scalar-first quaternion (ZYX)."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -42,7 +50,7 @@ def euler_legacy_deg(q):  # type: ignore[no-untyped-def]
     sp = 2 * (w * y - z * x)
     sp = 1.0 if sp > 1.0 else (-1.0 if sp < -1.0 else sp)
     pitch = math.asin(sp)
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    yaw = _yaw_wxyz(q)
     return np.array([math.degrees(roll), -math.degrees(pitch), math.degrees(yaw)])
 
 
@@ -108,7 +116,7 @@ def run_ticks(  # type: ignore[no-untyped-def]
             # resting on its legs (motors carry less than half the weight): level, keep the
             # heading; with more thrust it may tilt, so the attitude integrators do not wind up
             if p[KT] * (u[0] + u[1] + u[2] + u[3]) < 0.5 * p[MASS] * p[GRAV]:
-                yaw = math.atan2(2 * (x[3] * x[6] + x[4] * x[5]), 1 - 2 * (x[5] ** 2 + x[6] ** 2))
+                yaw = _yaw_wxyz(x[3:7])
                 x[3] = math.cos(yaw / 2)
                 x[4] = 0.0
                 x[5] = 0.0

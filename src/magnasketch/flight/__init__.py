@@ -2,7 +2,8 @@
 
 - :mod:`~magnasketch.flight.sequence`: the state machine (``FlightSequence``), used by every backend
 - :mod:`~magnasketch.flight.safety`: pre-flight refusals and in-flight limits
-- :mod:`~magnasketch.flight.board`: the board pose, the one place offsets are applied
+- :mod:`magnasketch.board` (outside this package, shared with sim and crtp): the board pose, the
+  one place offsets are applied
 - :mod:`~magnasketch.flight.crazyflie`: the cflib backend (radio://, usb://, udp://)
 - :mod:`~magnasketch.flight.simbackend`: the in-process backend over the VirtualCrazyflie
 - :mod:`~magnasketch.flight.run`: ``fly`` as a library call (backend from a URI, run folder)

@@ -1,7 +1,7 @@
 """What the flight sequence needs from a drone: the :class:`Backend` protocol, and its telemetry.
 
 Every backend takes and returns board-frame values (m, m/s, rad); a backend that talks to a
-positioning system converts at its edge with :class:`magnasketch.flight.board.BoardPose`.
+positioning system converts at its edge with :class:`magnasketch.board.BoardPose`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ from typing import Protocol
 
 import numpy as np
 
-from magnasketch.flight.board import BoardPose
+from magnasketch.board import BoardPose
+from magnasketch.model.attitude import euler_deg_xyzw
 
 
 @dataclass
@@ -112,15 +113,6 @@ class Backend(Protocol):
         """One :data:`magnasketch.flightlog.FLIGHTLOG_HEADER` row."""
 
 
-def euler_deg(q_xyzw: np.ndarray) -> tuple[float, float, float]:
-    """Roll, pitch, yaw (deg, ZYX) of a scalar-last quaternion."""
-    x, y, z, w = (float(v) for v in q_xyzw)
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return math.degrees(roll), math.degrees(pitch), math.degrees(yaw)
-
-
 def telemetry_row(
     mode: int, t_s: float, sp_pos: np.ndarray, sp_vel: np.ndarray, tel: Telemetry | None
 ) -> list[float]:
@@ -133,7 +125,7 @@ def telemetry_row(
         vbat = nan
     else:
         est = [*tel.pos, *tel.vel]
-        rpy = euler_deg(tel.quat_xyzw)
+        rpy = euler_deg_xyzw(tel.quat_xyzw)
         motors = list(tel.motors)
         vbat = tel.vbat
     tr = (tel.truth if tel is not None else None) or {}

@@ -5,7 +5,7 @@ The drone is held level with its stylus tip on each board point in turn: an n x 
 its position estimate there is averaged. Because the state position is offset so that z = 0 means
 "stylus touching" for a level drone, these estimates give the board pose directly; from a 3 x 3 grid
 on they also give a map of the positioning system's error over the board
-(:mod:`magnasketch.boardfit`), which flights then correct. The result is a TOML file usable with
+(:mod:`magnasketch.board.fit`), which flights then correct. The result is a TOML file usable with
 ``--config``.
 """
 
@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from magnasketch.boardfit import board_points
+from magnasketch.board import BoardPose, fit_board_pose
+from magnasketch.board.fit import board_points
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.fileio import atomic_write_text
-from magnasketch.flight.board import BoardPose, fit_board_pose
 
 CORNERS = ("bottom-left", "bottom-right", "top-right", "top-left")
 

@@ -22,10 +22,10 @@ from typing import Any
 
 import numpy as np
 
+from magnasketch.board import BoardPose
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.flight.backend import LinkLost, Telemetry, telemetry_row
-from magnasketch.flight.board import BoardPose
 from magnasketch.flight.pacing import sleep_until
 from magnasketch.flight.rounding import cflib_values
 

@@ -38,12 +38,6 @@ def yaw_quat_xyzw(yaw_rad: np.ndarray) -> np.ndarray:
     return np.column_stack([z, z, np.sin(y / 2), np.cos(y / 2)])
 
 
-def yaw_of_xyzw(q_xyzw: np.ndarray) -> float:
-    """Heading (rad) of a scalar-last quaternion."""
-    x, y, z, w = (float(v) for v in q_xyzw)
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
 def min_jerk(
     p0: np.ndarray,
     p1: np.ndarray,

@@ -17,14 +17,15 @@ from typing import Any
 
 import numpy as np
 
+from magnasketch.board import BoardPose
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.fileio import atomic_write_text
 from magnasketch.flight.backend import Backend, Telemetry
-from magnasketch.flight.board import BoardPose
 from magnasketch.flight.preflight import ParamPlan, needs_arming, supervisor_problem, wait_estimator
 from magnasketch.flight.safety import FlightPlan, check_start, check_trajectory
 from magnasketch.flight.sequence import FlightResult, FlightSequence
+from magnasketch.sim.ink import ink_from_log, render_ink
 from magnasketch.trajectory import Trajectory
 
 
@@ -148,35 +149,6 @@ def fly(
     return result
 
 
-def render_ink(vehicle: Any, path: Path) -> bool:
-    """Write a virtual drone's ink image (VirtualCrazyflie: ``board.render_png``)."""
-    for obj in (vehicle, getattr(vehicle, "board", None)):
-        if obj is not None and hasattr(obj, "render_png"):
-            obj.render_png(path)
-            return True
-    return False
-
-
-def ink_from_log(log_path: Path, cfg: Config, png: Path) -> bool:
-    """Draw the ink from a log's stylus-tip samples (rows with ink = 1), as the board would."""
-    from magnasketch.flightlog import read_flight_log
-    from magnasketch.sim.board import InkBoard
-
-    log = read_flight_log(log_path)
-    ink = log.col("ink")
-    xy = log.cols("tip_x", "tip_y")
-    ok = np.isfinite(ink) & np.all(np.isfinite(xy), axis=1)
-    if not ok.any():
-        return False
-    b, sc = cfg.board, cfg.sim
-    board = InkBoard((-b.width_m / 2, b.width_m / 2, -b.height_m / 2, b.height_m / 2),
-                     sc.ink_resolution_m, sc.ink_width_m, sc.ink_gap_m)  # fmt: skip
-    gap = np.where(ink[ok] > 0.5, 0.0, 1.0)
-    board.add(xy[ok, 0], xy[ok, 1], gap)
-    board.render_png(png)
-    return True
-
-
 def _write_summary(out: Path, r: FlightResult) -> None:
     d = {
         "status": r.status,
@@ -202,13 +174,10 @@ def _json_default(o: Any) -> Any:
 
 def write_metrics(
     out: Path, traj: Trajectory, strokes: list[np.ndarray] | None, status: str = "ok"
-) -> bool:
-    """metrics.json from the log, if the metrics module is available; returns whether written."""
-    try:
-        from magnasketch.results.metrics import compute_metrics, strokes_from_trajectory
-    except ImportError:
-        return False
+) -> None:
+    """metrics.json from the log."""
     from magnasketch.flightlog import read_flight_log
+    from magnasketch.results.metrics import compute_metrics, strokes_from_trajectory
 
     log = read_flight_log(out / "log.csv")
     if strokes is None:
@@ -218,4 +187,3 @@ def write_metrics(
     except Exception as e:  # noqa: BLE001 - metrics must not hide a flight's outcome
         m = {"error": f"metrics failed: {e}"}
     atomic_write_text(out / "metrics.json", json.dumps(m, indent=2, default=_json_default) + "\n")
-    return True

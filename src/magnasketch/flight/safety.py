@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from magnasketch.board import BoardPose
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.flight.backend import Telemetry
-from magnasketch.flight.board import BoardPose
 from magnasketch.flight.preflight import positioning_ok
 from magnasketch.trajectory import Trajectory
 

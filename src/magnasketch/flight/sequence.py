@@ -30,12 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from magnasketch.board import BoardPose
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.flight.backend import Backend, LinkLost, Telemetry
-from magnasketch.flight.board import BoardPose
 from magnasketch.flight.logthread import ThreadedLogWriter
-from magnasketch.flight.moves import min_jerk, move_duration, yaw_of_xyzw, yaw_quat_xyzw
+from magnasketch.flight.moves import min_jerk, move_duration, yaw_quat_xyzw
 from magnasketch.flight.pacing import PacingStats, pacing_stats
 from magnasketch.flight.preflight import (
     CONTROLLERS,
@@ -49,6 +49,7 @@ from magnasketch.flight.preflight import (
 )
 from magnasketch.flight.safety import FlightMonitor, FlightPlan, check_start, check_trajectory
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES, REF_COLUMNS
+from magnasketch.model.attitude import yaw_wxyz, yaw_xyzw
 from magnasketch.trajectory import Trajectory
 
 _NO_REF = np.full(3, math.nan)
@@ -82,12 +83,6 @@ class FlightResult:
     events: list[tuple[float, str]] = field(default_factory=list)
     log_packets_dropped: int = 0
     params: list[str] = field(default_factory=list)
-
-
-def yaw_of(q_wxyz: np.ndarray) -> float:
-    """Heading (rad) of a scalar-first quaternion."""
-    w, x, y, z = (float(v) for v in q_wxyz)
-    return yaw_of_xyzw(np.array([x, y, z, w]))
 
 
 class FlightSequence:
@@ -208,7 +203,7 @@ class FlightSequence:
             return tel
         tel = self._tick()
         self._start = tel.pos.copy()
-        self._sp_yaw = yaw_of_xyzw(tel.quat_xyzw)
+        self._sp_yaw = yaw_xyzw(tel.quat_xyzw)
         check_start(b.board.pos_to_world(tel.pos), tel.vbat, self.cfg)
         check_trajectory(traj, self.cfg, b.board, b.board.pos_to_world(tel.pos))
         if fc.upload:  # on the ground: refuse what cannot be uploaded before taking off
@@ -289,7 +284,7 @@ class FlightSequence:
             self._event(f"not taking off: {self._abort_reason}")
             return
         first, last = traj.pos[0], traj.pos[-1]
-        yaw0 = yaw_of(traj.quat[0])
+        yaw0 = yaw_wxyz(traj.quat[0])
         z_to = float(self._start[2] + fc.takeoff_height_m)
         hover_z = max(first[2] + fc.approach_height_m, last[2] + fc.lift_height_m, z_to)
         self._sp_pos = self._start.copy()
@@ -442,7 +437,7 @@ class FlightSequence:
         if not np.all(np.isfinite(p0)):
             p0 = self._latest().pos.copy()
         self._sp_pos = p0
-        self._sp_yaw = yaw_of(self.traj.quat[-1])
+        self._sp_yaw = yaw_wxyz(self.traj.quat[-1])
         target = self._inside_volume(p0 + [0.0, 0.0, fc.lift_height_m])
         self._move(mode, target, self._sp_yaw, fc.lift_speed_mps, abortable=False)
         # the magnet and the stylus arm hold the drone on the board until the position integrators

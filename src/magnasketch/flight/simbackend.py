@@ -9,16 +9,15 @@ as fast as the simulator.
 from __future__ import annotations
 
 import math
-import warnings
 from typing import Any
 
 import numpy as np
 
+from magnasketch.board import BoardPose
 from magnasketch.config import Config
 from magnasketch.crtp.codec import quantize_full_state
 from magnasketch.errors import UserError
 from magnasketch.flight.backend import Telemetry, telemetry_row
-from magnasketch.flight.board import BoardPose
 from magnasketch.flight.rounding import cflib_values
 from magnasketch.flightlog import MODES
 
@@ -26,26 +25,16 @@ VEHICLES = ("auto", "sim", "kinematic")
 
 
 def make_vehicle(cfg: Config, kind: str = "auto", **kw: Any) -> Any:
-    """A virtual Crazyflie: 'sim' (the simulator), 'kinematic' (test double), 'auto' (sim if any)."""
+    """A virtual Crazyflie: 'sim' or 'auto' (the simulator), 'kinematic' (test double)."""
     if kind not in VEHICLES:
-        from magnasketch.errors import UserError
-
         raise UserError(f"unknown vehicle {kind!r}: choose one of {', '.join(VEHICLES)}")
-    if kind in ("auto", "sim"):
-        try:
-            from magnasketch.sim.vehicle import VirtualCrazyflie
-        except ImportError:
-            if kind == "sim":
-                raise
-            warnings.warn(
-                "magnasketch.sim.vehicle is not available: using the kinematic stand-in",
-                stacklevel=2,
-            )
-        else:
-            return VirtualCrazyflie(cfg, **kw)
-    from magnasketch.flight.standin import KinematicStandIn
+    if kind == "kinematic":
+        from magnasketch.flight.standin import KinematicStandIn
 
-    return KinematicStandIn(cfg, **kw)
+        return KinematicStandIn(cfg, **kw)
+    from magnasketch.sim.vehicle import VirtualCrazyflie
+
+    return VirtualCrazyflie(cfg, **kw)
 
 
 def estimate_telemetry(vehicle: Any, t_s: float) -> Telemetry:

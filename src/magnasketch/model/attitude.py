@@ -1,11 +1,13 @@
-"""Quaternion helpers (scalar first, body->world) and the 12-state error-state map.
+"""Quaternion helpers (scalar first, body->world unless the name says xyzw).
 
-The error state is [dr (3), phi (3), dv (3), dw (3)] with the attitude error as Rodrigues parameters:
-q = q0 * [1, phi] / sqrt(1 + phi'phi). All functions work on complex arrays (complex-step
-differentiation) and are plain numpy.
+The error-state map (``compose``, ``difference``) is in :mod:`magnasketch.model.errorstate`. The
+array functions are plain numpy; ``yaw_wxyz``, ``yaw_xyzw`` and ``euler_deg_xyzw`` take one real
+quaternion and return Python floats.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -30,63 +32,48 @@ def quat_conj(q: np.ndarray) -> np.ndarray:
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
-def rp_to_quat(phi: np.ndarray) -> np.ndarray:
-    """Rodrigues parameters -> unit quaternion."""
-    s = np.sqrt(1.0 + np.sum(phi * phi, axis=-1, keepdims=True))
-    return np.concatenate([np.ones_like(s), phi], axis=-1) / s
+def yaw_wxyz(q: np.ndarray) -> float:
+    """Heading (rad, ZYX yaw) of one scalar-first quaternion [w, x, y, z]."""
+    w, x, y, z = (float(v) for v in q)
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-def quat_to_rp(q: np.ndarray) -> np.ndarray:
-    """Unit quaternion -> Rodrigues parameters (q and -q give the same)."""
-    return q[..., 1:4] / q[..., 0:1]
+def yaw_xyzw(q: np.ndarray) -> float:
+    """Heading (rad, ZYX yaw) of one scalar-last quaternion [x, y, z, w]."""
+    x, y, z, w = q
+    return yaw_wxyz((w, x, y, z))
 
 
-def euler_to_quat(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """Roll-pitch-yaw (rad, ZYX intrinsic) -> quaternion, as the paper's code converts."""
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
+def euler_deg_xyzw(q: np.ndarray) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (deg, ZYX, standard signs) of one scalar-last quaternion [x, y, z, w]."""
+    x, y, z, w = (float(v) for v in q)
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = yaw_wxyz((w, x, y, z))
+    return math.degrees(roll), math.degrees(pitch), math.degrees(yaw)
+
+
+def rotation_matrices(q: np.ndarray) -> np.ndarray:
+    """R(q) (N, 3, 3), body to world, for scalar-first rows of q (N, 4)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
     return np.stack(
         [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1),
         ],
-        axis=-1,
+        axis=1,
     )
 
 
-def quat_to_euler(q: np.ndarray) -> np.ndarray:
-    """Quaternion -> (..., 3) roll, pitch, yaw (rad)."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=-1)
+def to_body(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R(q)' v for rows of q (N, 4) and v (N, 3)."""
+    return np.einsum("nji,nj->ni", rotation_matrices(q), v)
 
 
-def tilt_deg(q: np.ndarray) -> np.ndarray:
-    """Angle between body z and world z (deg)."""
-    x, y = q[..., 1], q[..., 2]
-    return np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1.0, 1.0)))
-
-
-def compose(x0: np.ndarray, dx: np.ndarray) -> np.ndarray:
-    """Full state (…, 13) from a base state x0 (13,) and error state dx (…, 12)."""
-    q = quat_mul(np.broadcast_to(x0[3:7], dx.shape[:-1] + (4,)), rp_to_quat(dx[..., 3:6]))
-    return np.concatenate(
-        [x0[0:3] + dx[..., 0:3], q, x0[7:10] + dx[..., 6:9], x0[10:13] + dx[..., 9:12]], axis=-1
-    )
-
-
-def difference(x: np.ndarray, x0: np.ndarray) -> np.ndarray:
-    """Error state (…, 12) of x (…, 13) relative to the base state x0 (13,)."""
-    qe = quat_mul(np.broadcast_to(quat_conj(x0[3:7]), x.shape[:-1] + (4,)), x[..., 3:7])
-    return np.concatenate(
-        [x[..., 0:3] - x0[0:3], quat_to_rp(qe), x[..., 7:10] - x0[7:10], x[..., 10:13] - x0[10:13]],
-        axis=-1,
-    )
+def to_world(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R(q) v for rows of q (N, 4) and v (N, 3)."""
+    return np.einsum("nij,nj->ni", rotation_matrices(q), v)
 
 
 def thrust_attitude(acc: np.ndarray, yaw: np.ndarray, g: float) -> np.ndarray:

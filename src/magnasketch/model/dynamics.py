@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit
 
 from magnasketch.model import params as P
+from magnasketch.model.attitude import to_body, to_world
 
 
 @njit(cache=True)
@@ -191,13 +192,17 @@ def rollout(x0: np.ndarray, U: np.ndarray, p: np.ndarray, h: float) -> np.ndarra
     return X
 
 
-@njit(cache=True)
-def derivatives_batch(X: np.ndarray, U: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """dx/dt for many states at once: X (N, 13), U (N, 4) -> (N, 13)."""
-    out = np.empty_like(X)
-    for k in range(X.shape[0]):
-        out[k] = state_derivative(X[k], U[k], p)
-    return out
+def rotor_drag_equal(
+    q: np.ndarray, v: np.ndarray, thrust_N: np.ndarray, p: np.ndarray
+) -> np.ndarray:
+    """The rotor drag of :func:`state_derivative` for many states at once (numpy, not numba):
+    (N, 3), world frame, for attitudes q (N, 4), velocities v (N, 3, m/s) and total thrusts (N,),
+    N, shared equally by the four rotors (the differences between rotors change it by their
+    squares, negligible for a drawing)."""
+    sw = 2.0 * np.sqrt(np.maximum(thrust_N, 0.0))  # sum of sqrt(thrust_i), equal rotors
+    vb = to_body(q, v)
+    vb[:, 2] = 0.0
+    return -p[P.DRAG] * sw[:, None] * to_world(q, vb)
 
 
 @njit(cache=True)

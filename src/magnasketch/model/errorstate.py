@@ -1,7 +1,8 @@
 """The 12-state error state in numba (dtype-generic: runs on complex inputs for complex step).
 
 Error state [dr (3), phi (3), dv (3), dw (3)], the attitude error as Rodrigues parameters of
-q0^-1 * q (see :mod:`magnasketch.model.attitude` for the numpy versions).
+q0^-1 * q: q = q0 * [1, phi] / sqrt(1 + phi'phi). The one implementation, for numba and Python
+callers alike (:func:`difference_rows` for many states at once).
 """
 
 from __future__ import annotations
@@ -43,3 +44,12 @@ def difference(x, x0):  # type: ignore[no-untyped-def]
     e[4] = (aw * by - ax * bz + ay * bw + az * bx) / qw
     e[5] = (aw * bz + ax * by - ay * bx + az * bw) / qw
     return e
+
+
+@njit(cache=True)
+def difference_rows(X, x0):  # type: ignore[no-untyped-def]
+    """:func:`difference` of each row of X (N, 13) from x0: (N, 12), dtype of X."""
+    out = np.empty((X.shape[0], 12), dtype=X.dtype)
+    for k in range(X.shape[0]):
+        out[k] = difference(X[k], x0)
+    return out

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from magnasketch.model.attitude import compose, difference
 from magnasketch.model.dynamics import rk4_step
+from magnasketch.model.errorstate import compose, difference
 
 _EPS = 1e-30
 

@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from magnasketch.config import Config
-from magnasketch.model.attitude import difference
+from magnasketch.model.errorstate import difference
 from magnasketch.mpc.condensed import CondensedMPC
 from magnasketch.mpc.tracker import build_mpc, consistent, prepare_windows, track
 from magnasketch.reference import Reference

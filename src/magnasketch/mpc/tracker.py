@@ -17,10 +17,11 @@ from magnasketch.config import Config
 from magnasketch.errors import SolverError, UserError
 from magnasketch.filters import moving_average
 from magnasketch.model import params as P
-from magnasketch.model.attitude import difference, quat_conj, quat_mul, thrust_attitude
-from magnasketch.model.dynamics import contact_batch, rk4_steps, state_derivative
+from magnasketch.model.attitude import quat_conj, quat_mul, thrust_attitude, to_body
+from magnasketch.model.dynamics import contact_batch, rk4_steps, rotor_drag_equal, state_derivative
 from magnasketch.model.dynamics import step_each as rollout_each
 from magnasketch.model.equilibrium import hover
+from magnasketch.model.errorstate import difference, difference_rows
 from magnasketch.model.linearize import LinearModel, dlqr, linearize
 from magnasketch.mpc.boxqp import OPTIMAL, STATUS_NAMES
 from magnasketch.mpc.condensed import CondensedMPC, mpc_step
@@ -133,18 +134,8 @@ def reference_states(ref: Reference, p: np.ndarray, iterations: int = 4) -> np.n
             tip = contact_batch(Xc, p)[:, 0:2] - X[:, 0:2]
             X[:, 0:2] = ref.pos[:, 0:2] + level - tip
             X[:, 7:9] = np.gradient(X[:, 0:2], dt, axis=0)
-        drag = rotor_drag(X[:, 3:7], X[:, 7:10], np.linalg.norm(f, axis=1), p)
+        drag = rotor_drag_equal(X[:, 3:7], X[:, 7:10], np.linalg.norm(f, axis=1), p)
     return X
-
-
-def rotor_drag(q: np.ndarray, v: np.ndarray, thrust_N: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """The dynamics' rotor drag (N, 3), world frame, for attitudes q (N, 4), velocities v (N, 3,
-    m/s) and total thrusts (N,), N, shared equally by the four rotors (the differences between
-    rotors change it by their squares, negligible for a drawing)."""
-    sw = 2.0 * np.sqrt(np.maximum(thrust_N, 0.0))  # sum of sqrt(thrust_i), equal rotors
-    vb = _to_body(q, v)
-    vb[:, 2] = 0.0
-    return -p[P.DRAG] * sw[:, None] * _to_world(q, vb)
 
 
 def reference_inputs(xref: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:
@@ -176,35 +167,12 @@ def reference_inputs(xref: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:
     )
     f = p[P.MASS] * (acc + np.array([0.0, 0.0, p[P.GRAV]])) - contact[:, 5:8]
     if p[P.DRAG]:
-        f = f - rotor_drag(q, xref[:, 7:10], np.linalg.norm(f, axis=1), p)
+        f = f - rotor_drag_equal(q, xref[:, 7:10], np.linalg.norm(f, axis=1), p)
     w = xref[:, 10:13]
-    f_body = _to_body(q, contact[:, 5:8])
+    f_body = to_body(q, contact[:, 5:8])
     tau = J * wdot + np.cross(w, J * w) - np.cross(tip, f_body)
     wrench = np.column_stack([np.sum(f * zb, axis=1), tau])
     return wrench @ np.linalg.inv(mix).T
-
-
-def _to_body(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """R(q)' v for rows of q (N, 4) and v (N, 3)."""
-    return np.einsum("nji,nj->ni", _rotations(q), v)
-
-
-def _to_world(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """R(q) v for rows of q (N, 4) and v (N, 3)."""
-    return np.einsum("nij,nj->ni", _rotations(q), v)
-
-
-def _rotations(q: np.ndarray) -> np.ndarray:
-    """R(q) (N, 3, 3), body to world, for scalar-first rows of q (N, 4)."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1),
-        ],
-        axis=1,
-    )
 
 
 def cost_matrices(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -260,10 +228,10 @@ def prepare_windows(
     xpad = np.vstack([xref, np.repeat(xref[-1:], N + 1, axis=0)])
     xpad[T:, 7:13] = 0.0
     xpad[T:, 3:7] = lin.x_eq[3:7]
-    r = difference(xpad, base)
+    r = difference_rows(xpad, base)
     if cfg.mpc.affine_correction:
         nxt = rollout_each(xpad, lin.u_eq, p, h)
-        c = difference(nxt, base) - r @ lin.A.T
+        c = difference_rows(nxt, base) - r @ lin.A.T
         ur = reference_inputs(xpad, p, h) - lin.u_eq
     else:
         c = np.zeros_like(r)
@@ -366,7 +334,6 @@ def _track_hover(mpc, lin, p, base, r, c, ur, X, U, times, iters, kkt, progress,
 
 def _track_ltv(ref, cfg, mpc, p, X, U, times, iters, kkt, progress) -> None:  # type: ignore[no-untyped-def]
     """Receding horizon with the model linearised along the reference (see mpc/ltv.py)."""
-    from magnasketch.model.errorstate import difference as error_state
     from magnasketch.mpc.ltv import ltv_step, reference_model
 
     N, T, h = mpc.N, len(X), cfg.mpc.dt_s
@@ -387,7 +354,7 @@ def _track_ltv(ref, cfg, mpc, p, X, U, times, iters, kkt, progress) -> None:  # 
         t0 = time.perf_counter()
         try:
             du, status, it, res = ltv_step(
-                A, B, d, mpc.Q, mpc.Qf, mpc.R, k, N, error_state(X[k], xpad[k]),
+                A, B, d, mpc.Q, mpc.Qf, mpc.R, k, N, difference(X[k], xpad[k]),
                 lo[k : k + N].ravel(), hi[k : k + N].ravel(), mpc.tol, mpc.max_iter,
             )  # fmt: skip
         except np.linalg.LinAlgError:

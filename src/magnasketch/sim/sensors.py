@@ -35,10 +35,10 @@ from collections import deque
 
 import numpy as np
 
-from magnasketch.boardfit import board_points
+from magnasketch.board import BoardPose, fit_board_pose
+from magnasketch.board.fit import board_points
 from magnasketch.config.sim import SimConfig
 from magnasketch.errors import UserError
-from magnasketch.flight.board import BoardPose, fit_board_pose
 
 NOISE_MODELS = ("lighthouse", "none")
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from magnasketch.firmware import stabilizer as S
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES
+from magnasketch.model.attitude import yaw_wxyz
 
 if TYPE_CHECKING:
     from magnasketch.config import Config
@@ -35,8 +36,7 @@ class Telemetry:
     t: float  # simulation time (s), a property of the vehicle
 
     def _yaw_true(self) -> float:
-        w, x, y, z = self.x[3:7]
-        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        return yaw_wxyz(self.x[3:7])
 
     def tilt_deg(self) -> float:
         """Angle between body z and world z (deg)."""

@@ -74,6 +74,7 @@ from magnasketch.firmware.pid import N_ATT_STATE, PositionController, attitude_g
 from magnasketch.firmware.power import hover_pwm, motor_params
 from magnasketch.firmware.supervisor import Supervisor
 from magnasketch.model import params as P
+from magnasketch.model.attitude import yaw_xyzw
 from magnasketch.sim.board import InkBoard
 from magnasketch.sim.sensors import LighthouseEstimator
 from magnasketch.sim.telemetry import Telemetry
@@ -82,11 +83,6 @@ from magnasketch.sim.transport import Radio, quantize_full_state
 __all__ = ["VirtualCrazyflie", "quantize_full_state", "CONTROLLERS"]
 
 FRAME_HZ = 100.0
-
-
-def _yaw_of_quat_xyzw(q: np.ndarray) -> float:
-    x, y, z, w = q
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 class VirtualCrazyflie(Telemetry, RadioInterface):
@@ -294,7 +290,7 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
     def _pid_frame(self, sp: Setpoint, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
         self.mode = S.MODE_PID
         if sp.kind == FULL_STATE:
-            self._yaw_des = math.degrees(_yaw_of_quat_xyzw(sp.quat))
+            self._yaw_des = math.degrees(yaw_xyzw(sp.quat))
         elif sp.kind != LEVEL:
             self._yaw_des = math.degrees(sp.yaw)
         xy = sp.kind != LEVEL
@@ -313,7 +309,7 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
         c[S.C_SP + 3 : S.C_SP + 6] = sp.vel if sp.kind != LEVEL else 0.0
         c[S.C_SP + 6 : S.C_SP + 9] = sp.acc if sp.kind != LEVEL else 0.0
         if sp.kind == FULL_STATE:
-            c[S.C_SP + 9] = _yaw_of_quat_xyzw(sp.quat)
+            c[S.C_SP + 9] = yaw_xyzw(sp.quat)
             c[S.C_SP + 10 : S.C_SP + 13] = sp.rates
         else:
             c[S.C_SP + 9] = sp.yaw

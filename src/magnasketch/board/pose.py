@@ -4,7 +4,7 @@ Board frame: origin at the board centre, x right, y up (on the board), z up, z =
 just touches the drawing surface for a level drone. World frame: the positioning system's
 (Lighthouse / motion capture), z up. The board is horizontal; its pose is the world position of its
 origin and the yaw of its x axis about world z, plus an optional correction map (measured by
-``calibrate-board`` on a grid, see :mod:`magnasketch.boardfit`): where the positioning system reads a
+``calibrate-board`` on a grid, see :mod:`magnasketch.board.fit`): where the positioning system reads a
 board point, as an offset from the rigid pose.
 """
 
@@ -15,14 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from magnasketch.boardfit import (
+from magnasketch.board.fit import (
     board_points,
     fit_board,
     map_basis,
     map_basis_grad,
     map_basis_xy,
 )
-from magnasketch.config import FlightConfig
+from magnasketch.config.flight import FlightConfig
 from magnasketch.errors import UserError
 
 
@@ -30,7 +30,7 @@ from magnasketch.errors import UserError
 class BoardPose:
     """origin_m: board origin in the world frame (m); yaw_rad: board x axis yaw in the world;
     map_m: () or the correction map's coefficients (3 axes x 6 or 10, m; world-frame offset as a
-    function of board xy, see :mod:`magnasketch.boardfit`)."""
+    function of board xy, see :mod:`magnasketch.board.fit`)."""
 
     origin_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     yaw_rad: float = 0.0
@@ -179,7 +179,7 @@ def fit_board_pose(
     Without ``nominal_xy`` the points are its four corners in the order bottom-left,
     bottom-right, top-right, top-left (board x right, y up) of a ``width_m`` x ``height_m``
     board; with it, ``points_world[i]`` was measured at board point ``nominal_xy[i]`` (e.g. a grid
-    from :func:`magnasketch.boardfit.grid_points`). Each is the position estimate with the stylus tip
+    from :func:`magnasketch.board.fit.grid_points`). Each is the position estimate with the stylus tip
     on that point and the drone level. Rigid fit (yaw about z and a translation, z the mean
     height); from nine points on, also the correction map. The residual is what the pose (and map)
     leaves unexplained (RMS).

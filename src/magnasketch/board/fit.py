@@ -3,13 +3,12 @@
 ``calibrate-board`` measures the stylus tip on an n x n grid of known board points (the corners for
 n = 2). The fit is a rigid pose (yaw about z and a translation, z the mean height) plus, from n >= 3,
 a correction map: the measured-minus-rigid residual per axis as ``c . [1, x, y, x^2, xy, y^2]`` of
-the board-frame point (m), and from n >= 4 also ``x^3, x^2 y, x y^2, y^3`` (cubic). A positioning
-system's error varies smoothly over a room (base station geometry), but not only as a tilt and a
-bowl: Bitcraze's positioning dataset shows errors 3-6 mm apart at 0.1-0.3 m; on a 0.5 m board a
-quadratic leaves 1.4 mm of it at worst, a cubic from a 4 x 4 grid 0.6 mm (benchmarks/board_map.py).
-The map takes it out and the drone draws where the board is, not where the estimate says. The
-simulator fits the same way (its board calibration), so a simulated flight sees what is left after a
-real calibration.
+the board-frame point (m), and from n >= 4 also ``x^3, x^2 y, x y^2, y^3`` (cubic). Measured points
+are world-frame positions (m, the positioning system's frame); the map gives a world-frame offset
+(m) as a function of board xy (m); the yaw is in rad. :class:`magnasketch.board.pose.BoardPose`
+applies pose and map, so the drone draws where the board is, not where the estimate says. The
+simulator fits the same way (its board calibration), so a simulated flight sees what is left after
+a real calibration. What each grid leaves of the positioning error: docs/board-calibration.md.
 """
 
 from __future__ import annotations
@@ -18,11 +17,8 @@ import math
 
 import numpy as np
 
+from magnasketch.config.flight import MAP_TERMS
 from magnasketch.errors import UserError
-
-MAP_TERMS = (6, 10)
-"""Coefficients per axis of the correction map: 6 = quadratic (1, x, y, x^2, xy, y^2), 10 = cubic
-(then x^3, x^2 y, x y^2, y^3); board xy in m."""
 
 
 def map_basis(xy: np.ndarray, terms: int = 6) -> np.ndarray:

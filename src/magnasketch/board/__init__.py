@@ -1,0 +1,32 @@
+"""The board: its pose in the positioning system's frame and the fit of pose and error map.
+
+Low level: imports only numpy, :mod:`magnasketch.config` and :mod:`magnasketch.errors`, so the
+simulator, the CRTP server and the flight code can all use it.
+
+- :mod:`~magnasketch.board.pose`: :class:`BoardPose`, the one place offsets are applied
+- :mod:`~magnasketch.board.fit`: the correction map's basis, calibration grids, the pose + map fit
+"""
+
+from magnasketch.board.fit import (
+    MAP_TERMS,
+    board_points,
+    fit_board,
+    grid_points,
+    map_basis,
+    map_basis_grad,
+    map_basis_xy,
+)
+from magnasketch.board.pose import BoardPose, fit_board_pose, parse_board
+
+__all__ = [
+    "MAP_TERMS",
+    "BoardPose",
+    "board_points",
+    "fit_board",
+    "fit_board_pose",
+    "grid_points",
+    "map_basis",
+    "map_basis_grad",
+    "map_basis_xy",
+    "parse_board",
+]
