@@ -1,6 +1,6 @@
 """Setpoint pacing over UDP: the flight sequence's deadline-paced timer vs naive sleeps vs a busy loop.
 
-Starts ``magnasketch sim-server`` (kinematic stand-in) in a subprocess, then streams 10 s of
+Starts ``magnasketch sim-server`` in a subprocess, then streams 10 s of
 full-state setpoints at 100 Hz through stock cflib three ways, side by side in one run:
 - ``sequence``: the real FlightSequence flying a 10 s figure-8 (deadline-paced, no busy wait),
 - ``sleep(dt)``: ``time.sleep(0.01)`` after each send (drifts: every overrun adds up),
@@ -60,7 +60,7 @@ def _stream(backend: CflibBackend, how: str) -> tuple[np.ndarray, float]:
 def main() -> None:
     port = _free_port()
     exe = str(Path(sys.executable).with_name("magnasketch"))
-    srv = subprocess.Popen([exe, "sim-server", "--port", str(port), "--vehicle", "kinematic"],
+    srv = subprocess.Popen([exe, "sim-server", "--port", str(port)],
                            stderr=subprocess.PIPE, text=True)  # fmt: skip
     rows = []
     try:

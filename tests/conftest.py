@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pytest
+
+# test doubles (the kinematic stand-in) and flight helpers, importable from every test folder
+sys.path.insert(0, str(Path(__file__).resolve().parent / "doubles"))
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER = REPO.parent / "shared" / "data" / "paper"

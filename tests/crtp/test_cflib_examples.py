@@ -12,10 +12,10 @@ from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 from cflib.crazyflie.syncLogger import SyncLogger
 from cflib.positioning.position_hl_commander import PositionHlCommander
+from standin import KinematicStandIn
 
 from magnasketch.board import BoardPose
 from magnasketch.config import load_config
-from magnasketch.flight.standin import KinematicStandIn
 
 logging.getLogger("cflib.crazyflie.toccache").setLevel(logging.ERROR)
 

@@ -110,7 +110,7 @@ def _free_port() -> int:
 def test_server_killed_mid_flight_reports_lost_link_and_keeps_log(tmp_path) -> None:  # noqa: ANN001
     port = _free_port()
     proc = subprocess.Popen(
-        [MAGNASKETCH, "sim-server", "--port", str(port), "--vehicle", "kinematic"],
+        [MAGNASKETCH, "sim-server", "--port", str(port)],
         stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
@@ -221,7 +221,7 @@ def test_silent_link_is_reported_within_the_timeout(serve, tmp_path) -> None:  #
 
 
 def test_dry_run_over_udp_checks_without_arming(serve, tmp_path) -> None:  # noqa: ANN001
-    from magnasketch.flight.standin import KinematicStandIn
+    from standin import KinematicStandIn
 
     traj_path = tmp_path / "f8.csv"
     write_trajectory(figure8(), traj_path)
@@ -240,14 +240,14 @@ def test_sim_server_refuses_a_busy_port() -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-        p = subprocess.run([MAGNASKETCH, "sim-server", "--port", str(port), "--vehicle",
-                            "kinematic", "--duration", "1"], capture_output=True, text=True)  # fmt: skip
+        p = subprocess.run([MAGNASKETCH, "sim-server", "--port", str(port), "--duration", "1"], capture_output=True, text=True)  # fmt: skip
     assert p.returncode == 2 and "cannot listen" in p.stderr and "Traceback" not in p.stderr
 
 
 def test_setpoints_arrive_in_the_board_frame_scalar_last(serve, tmp_path) -> None:  # noqa: ANN001
     """Quaternion order, velocity/acceleration rotation and units survive the whole chain."""
-    from magnasketch.flight.standin import KinematicStandIn
+    from standin import KinematicStandIn
+
     from magnasketch.trajectory import Trajectory
 
     cfg = fast_config(hold_s=0.05, send_rates=True)  # rates are sent only when asked

@@ -17,12 +17,12 @@ from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
 from cflib.utils.power_switch import PowerSwitch
+from standin import KinematicStandIn
 
 from magnasketch.board import BoardPose
 from magnasketch.config import load_config
 from magnasketch.firmware import supervisor as SV
 from magnasketch.firmware.mellinger import MASS
-from magnasketch.flight.standin import KinematicStandIn
 from magnasketch.sim.vehicle import VirtualCrazyflie
 
 

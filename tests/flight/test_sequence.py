@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from helpers import fast_config, figure8
+from standin import KinematicStandIn
 
 from magnasketch.config import load_config
 from magnasketch.errors import UserError
 from magnasketch.flight.sequence import FlightSequence
 from magnasketch.flight.simbackend import SimBackend
-from magnasketch.flight.standin import KinematicStandIn
 from magnasketch.flightlog import MODES, read_flight_log
 
 

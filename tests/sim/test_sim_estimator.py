@@ -8,9 +8,9 @@ import math
 
 import numpy as np
 import pytest
+from standin import KinematicStandIn
 
 from magnasketch.config import load_config, override
-from magnasketch.flight.standin import KinematicStandIn
 from magnasketch.sim.vehicle import VirtualCrazyflie
 
 POS_VARS = ("kalman.varX", "kalman.varY", "kalman.varZ")

@@ -58,7 +58,6 @@ def fly_cmd(
     dry_run: bool = typer.Option(
         False, "--dry-run", help="Run every check and print the plan without arming."
     ),
-    vehicle: str = typer.Option("auto", "--vehicle", help="sim://: auto, sim or kinematic."),
     start: str | None = typer.Option(None, "--start", help="sim://: start at x,y (board frame)."),
     seed: int = typer.Option(0, "--seed", help="sim://: random seed."),
     preset: str | None = PresetOpt,
@@ -77,7 +76,7 @@ def fly_cmd(
     typer.echo(f"plan for {trajectory} on {uri} (controller {cfg.flight.controller}):")
     for line in plan.lines():
         typer.echo(f"  {line}")
-    backend = make_backend(uri, cfg, pose, vehicle=vehicle, seed=seed,
+    backend = make_backend(uri, cfg, pose, seed=seed,
                            start_xy=_xy(start, "--start") or (0.0, 0.0))  # fmt: skip
     if dry_run:
         for line in live_checks(backend, cfg):
@@ -122,7 +121,6 @@ def sim_server_cmd(
     port: int = typer.Option(19850, "--port", help="UDP port (cflib scans 19850-19859)."),
     host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on."),
     board: str | None = BoardOpt,
-    vehicle: str = typer.Option("auto", "--vehicle", help="auto, sim or kinematic (test double)."),
     controller: str = typer.Option("pid", "--controller", help="Initial onboard controller."),
     start: str | None = typer.Option(None, "--start", help="Start at x,y (board frame)."),
     out: Path | None = typer.Option(
@@ -147,7 +145,7 @@ def sim_server_cmd(
     cfg, pose = _flight_config(preset, config, None, board, None)
     if not 0.0 <= drop < 1.0:
         raise UserError(f"--drop {drop}: give a fraction in [0, 1)")
-    v = make_vehicle(cfg, vehicle, seed=seed, controller=controller, noise=cfg.sim.noise,
+    v = make_vehicle(cfg, seed=seed, controller=controller, noise=cfg.sim.noise,
                      start_xy=_xy(start, "--start") or (0.0, 0.0))  # fmt: skip
     try:
         srv = VirtualCrazyflieServer(v, host=host, port=port, board=pose, drop=drop,

@@ -158,7 +158,7 @@ class CommandHandler:
         fn = self.srv.vehicle.hl_takeoff if takeoff else self.srv.vehicle.hl_land
         if "yaw_rad" in inspect.signature(fn).parameters:
             return _ret(fn(h_board, dur, yaw_rad=yaw_b))
-        return _ret(fn(h_board, dur))  # a vehicle that keeps its yaw (the kinematic stand-in)
+        return _ret(fn(h_board, dur))  # a vehicle that keeps its yaw (a test double)
 
     # ----- supervisor -----
     def supervisor(self, ch: int, data: bytes) -> None:

@@ -8,7 +8,7 @@ persistent state ``[4, id, 1 stored | 0 not, default (, stored)]`` or ``[4, id, 
 persistent clear ``[5, id, error]``, default value (v1 ``[6, id, value]``, v2 ``[8, id, 0, value]``).
 
 Values live in the vehicle (``get_param`` / ``set_param``) and, for a vehicle without a firmware
-parameter table (the kinematic stand-in), in this service's own table with the stock defaults.
+parameter table (a test double), in this service's own table with the stock defaults.
 """
 
 from __future__ import annotations

@@ -82,7 +82,7 @@ PARAM_VARS: list[ParamVar] = [
 """The firmware's parameters, then ``sim.virtual`` (1: the drone is the simulator)."""
 
 STANDIN_SUPERVISOR_INFO = CAN_BE_ARMED | IS_ARMED | AUTO_ARM | CAN_FLY
-"""``supervisor.info`` of a vehicle without a supervisor (the kinematic stand-in), on the ground;
+"""``supervisor.info`` of a vehicle without a supervisor (a test double), on the ground;
 ``is flying`` is added while it is airborne."""
 LH_STATUS_DEFAULT, LH_BS_ACTIVE_DEFAULT = 2, 0b11
 """Lighthouse deck status (2: estimating) and active base stations when the vehicle reports none."""

@@ -7,6 +7,7 @@
 - :mod:`~magnasketch.flight.crazyflie`: the cflib backend (radio://, usb://, udp://)
 - :mod:`~magnasketch.flight.simbackend`: the in-process backend over the VirtualCrazyflie
 - :mod:`~magnasketch.flight.run`: ``fly`` as a library call (backend from a URI, run folder)
-- :mod:`~magnasketch.flight.standin`: a kinematic TEST DOUBLE of the VirtualCrazyflie
+- :mod:`~magnasketch.flight.preflight`: what is checked, set and restored on the drone
+- :mod:`~magnasketch.flight.moves`: the streamed take-off, moves and lift
 - :mod:`~magnasketch.flight.calibrate`: ``calibrate-board`` (carry the drone to the corners)
 """

@@ -34,7 +34,6 @@ def make_backend(
     cfg: Config,
     board: BoardPose,
     *,
-    vehicle: str = "auto",
     seed: int = 0,
     start_xy: tuple[float, float] = (0.0, 0.0),
     vehicle_kwargs: dict[str, Any] | None = None,
@@ -45,7 +44,7 @@ def make_backend(
     if uri.startswith("sim://"):
         from magnasketch.flight.simbackend import SimBackend, make_vehicle
 
-        v = make_vehicle(cfg, vehicle, seed=seed, controller=cfg.flight.controller,
+        v = make_vehicle(cfg, seed=seed, controller=cfg.flight.controller,
                          noise=cfg.sim.noise, start_xy=start_xy, **(vehicle_kwargs or {}))  # fmt: skip
         return SimBackend(v, board)
     from magnasketch.flight.crazyflie import CflibBackend

@@ -1,7 +1,7 @@
 """In-process backend: the flight sequence drives a virtual Crazyflie directly, in simulated time.
 
-The vehicle is ``magnasketch.sim.vehicle.VirtualCrazyflie`` (or, where asked for, the kinematic
-test double :class:`magnasketch.flight.standin.KinematicStandIn`). Setpoints go through the same
+The vehicle is ``magnasketch.sim.vehicle.VirtualCrazyflie`` (tests also use a kinematic double with
+the same interface, ``tests/doubles/standin.py``). Setpoints go through the same
 int16 quantisation as over the radio; time advances only when the sequence waits, so a flight runs
 as fast as the simulator.
 """
@@ -21,17 +21,9 @@ from magnasketch.flight.backend import Telemetry, telemetry_row
 from magnasketch.flight.rounding import cflib_values
 from magnasketch.flightlog import MODES
 
-VEHICLES = ("auto", "sim", "kinematic")
 
-
-def make_vehicle(cfg: Config, kind: str = "auto", **kw: Any) -> Any:
-    """A virtual Crazyflie: 'sim' or 'auto' (the simulator), 'kinematic' (test double)."""
-    if kind not in VEHICLES:
-        raise UserError(f"unknown vehicle {kind!r}: choose one of {', '.join(VEHICLES)}")
-    if kind == "kinematic":
-        from magnasketch.flight.standin import KinematicStandIn
-
-        return KinematicStandIn(cfg, **kw)
+def make_vehicle(cfg: Config, **kw: Any) -> Any:
+    """The virtual Crazyflie (:class:`magnasketch.sim.vehicle.VirtualCrazyflie`)."""
     from magnasketch.sim.vehicle import VirtualCrazyflie
 
     return VirtualCrazyflie(cfg, **kw)
