@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -100,6 +101,10 @@ class Backend(Protocol):
 
     def hl_stop(self) -> None:
         """Stop the high-level commander (motors off): only ever sent on the ground."""
+
+    def write_ink(self, png: Path, log_csv: Path) -> bool:
+        """Write the board's ink image where the drone is virtual (from the simulator's board,
+        or from the stylus tip in the flight's log); False for a real drone."""
 
     def can_upload(self) -> bool:
         """True if :meth:`start_uploaded` can run a drawing on the high-level commander."""

@@ -18,6 +18,7 @@ import os
 import sys
 import threading
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -322,6 +323,15 @@ class CflibBackend:
         """Arming request through cflib's supervisor."""
         self._check_link()
         self.cf.supervisor.send_arming_request(bool(do_arm))
+
+    def write_ink(self, png: Path, log_csv: Path) -> bool:
+        """A virtual drone (``sim-server``) logs its stylus tip: the ink is drawn from the log.
+        A real drone has no such thing (False)."""
+        if not self.virtual:
+            return False
+        from magnasketch.sim.ink import ink_from_log
+
+        return ink_from_log(log_csv, self.cfg, png)
 
     def can_upload(self) -> bool:
         """Not on a real drone (the uploaded path is simulated only)."""

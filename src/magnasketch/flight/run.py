@@ -25,7 +25,6 @@ from magnasketch.flight.backend import Backend, Telemetry
 from magnasketch.flight.preflight import ParamPlan, needs_arming, supervisor_problem, wait_estimator
 from magnasketch.flight.safety import FlightPlan, check_start, check_trajectory
 from magnasketch.flight.sequence import FlightResult, FlightSequence
-from magnasketch.sim.ink import ink_from_log, render_ink
 from magnasketch.trajectory import Trajectory
 
 
@@ -139,11 +138,7 @@ def fly(
         if old is not None:
             signal.signal(signal.SIGINT, old)
         _write_summary(out, seq.result)
-    vehicle = getattr(backend, "vehicle", None)
-    if vehicle is not None:
-        render_ink(vehicle, out / "ink.png")
-    elif getattr(backend, "virtual", False):
-        ink_from_log(out / "log.csv", cfg, out / "ink.png")
+    backend.write_ink(out / "ink.png", out / "log.csv")
     write_metrics(out, traj, strokes, status=result.status)
     return result
 

@@ -30,36 +30,26 @@ from typing import Any
 
 import numpy as np
 
-from magnasketch.board import BoardPose
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.flight.backend import Backend, LinkLost, Telemetry
+from magnasketch.flight.landing import LandingSteps
 from magnasketch.flight.logthread import ThreadedLogWriter
 from magnasketch.flight.moves import min_jerk, move_duration, yaw_quat_xyzw
+from magnasketch.flight.onground import GroundSteps
 from magnasketch.flight.pacing import PacingStats, pacing_stats
 from magnasketch.flight.preflight import (
     CONTROLLERS,
-    HL_ACTIVE,
-    IS_FLYING,
     ParamPlan,
-    needs_arming,
-    ready_to_fly,
-    supervisor_problem,
-    wait_estimator,
 )
-from magnasketch.flight.safety import FlightMonitor, FlightPlan, check_start, check_trajectory
+from magnasketch.flight.safety import FlightMonitor, FlightPlan, check_trajectory
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES, REF_COLUMNS
-from magnasketch.model.attitude import yaw_wxyz, yaw_xyzw
+from magnasketch.model.attitude import yaw_wxyz
 from magnasketch.trajectory import Trajectory
 
 _NO_REF = np.full(3, math.nan)
 LEFT_GROUND_FRACTION = 0.5
 """After the take-off the estimate must have risen this share of the take-off height."""
-SUPERVISOR_SETTLE_S = 0.5
-"""A supervisor state that refuses take-off must last this long before the flight believes it."""
-HANDOVER_GAP_S = 0.05
-"""Between the high-level landing and the notify-stop: the firmware queues the command to its
-high-level task, and a notify-stop first would let the stopped planner output 'motors off'."""
 MONITORED = ("takeoff", "goto", "descend", "hold", "draw")
 """Phases in which a fault (battery, volume, position fix) starts an abort."""
 
@@ -85,7 +75,7 @@ class FlightResult:
     params: list[str] = field(default_factory=list)
 
 
-class FlightSequence:
+class FlightSequence(GroundSteps, LandingSteps):
     """Fly ``traj`` (board frame) with ``backend``, logging every tick to ``log_path``."""
 
     def __init__(
@@ -186,92 +176,6 @@ class FlightSequence:
                     self.backend.close()
                     self.result.pacing = pacing_stats(np.asarray(self._send_times))
         return self.result
-
-    # ----- on the ground -----
-    def _prepare(self) -> Telemetry:
-        """Parameters, estimator, live checks, supervisor and arming; returns the start sample."""
-        b, fc, traj = self.backend, self.fc, self.traj
-        self._params.read(b, self.cfg)
-        for w in self._params.warnings:
-            self._event(f"warning: {w}")
-        self._params_written = True
-        self._params.write(b)
-        self.result.params = [f"{n} = {v:g}" for n, v in self._params.writes.items()]
-        b.set_param("commander.enHighLevel", 1)
-        tel = wait_estimator(b, self.cfg, self._tick, lambda: self._abort_reason is None)
-        if self._abort_reason is not None:
-            return tel
-        tel = self._tick()
-        self._start = tel.pos.copy()
-        self._sp_yaw = yaw_xyzw(tel.quat_xyzw)
-        check_start(b.board.pos_to_world(tel.pos), tel.vbat, self.cfg)
-        check_trajectory(traj, self.cfg, b.board, b.board.pos_to_world(tel.pos))
-        if fc.upload:  # on the ground: refuse what cannot be uploaded before taking off
-            from magnasketch.flight import ppoly
-
-            if not b.can_upload() or b.board != BoardPose():
-                raise UserError(
-                    "uploading a trajectory is simulated only (built-in drone, board frame): "
-                    "stream it (the default)"
-                )
-            self._pieces = ppoly.fit(traj.t, traj.command_pos, fc.upload_tol_m)
-        self._arm()
-        return tel
-
-    def _arm(self) -> None:
-        """Refuse a drone the supervisor will not fly (re-sampled 0.5 s: it passes through short
-        states while it checks itself), arm it where the firmware needs that, and wait until it
-        can fly."""
-        b = self.backend
-        bits = b.supervisor_info()
-        if bits is None:
-            return  # firmware without a supervisor report: the take-off check still applies
-        t_end = b.clock() + SUPERVISOR_SETTLE_S
-        while supervisor_problem(bits) and b.clock() < t_end:
-            self._tick()
-            bits = b.supervisor_info() or 0
-        why = supervisor_problem(bits)
-        if why:
-            raise UserError(f"not taking off: {why}")
-        if needs_arming(bits):
-            b.arm(True)
-            self._armed_here = True
-        t_end = b.clock() + 1.0
-        while not ready_to_fly(bits):
-            if b.clock() > t_end:
-                raise UserError(
-                    f"the drone did not arm (supervisor.info = 0x{bits:04x}): check the battery "
-                    "and that it stands level and still"
-                )
-            self._tick()
-            bits = b.supervisor_info() or 0
-        if self._armed_here:
-            self._event("armed")
-
-    def _put_back(self) -> None:
-        """On the ground with the link up: disarm what was armed (once the supervisor no longer
-        counts the drone as flying), restore the parameters. Never raises: the flight's own
-        outcome or error is what counts."""
-        if self._airborne or not self._link_ok:
-            return
-        try:
-            if self._armed_here and self._on_ground:
-                t_end = self.backend.clock() + 3.0
-                while (self.backend.supervisor_info() or 0) & IS_FLYING:
-                    if self.backend.clock() > t_end:
-                        raise UserError("the supervisor still counts it as flying: not disarming")
-                    self._tick()
-                self.backend.arm(False)
-                self._event("disarmed")
-        except BaseException as e:  # noqa: BLE001
-            self._event(f"not disarmed: {e}")
-        try:
-            if self._params_written:
-                done = self._params.restore(self.backend)
-                if done:
-                    self._event("restored " + ", ".join(done))
-        except BaseException as e:  # noqa: BLE001
-            self._event(f"could not restore the parameters: {e}")
 
     # ----- phases -----
     def _fly(self) -> None:
@@ -427,144 +331,6 @@ class FlightSequence:
             if abortable and self._abort_reason is not None:
                 raise _Abort
             k += 1
-
-    def _lift(self, mode: str) -> None:
-        """Lift off the board, streamed (no mode change, so no PID reset in contact). If the
-        magnet still holds the stylus after ``lift_timeout_s``, land in place instead of dragging
-        the drone sideways."""
-        fc = self.fc
-        p0 = np.asarray(self._sp_pos, float).copy()
-        if not np.all(np.isfinite(p0)):
-            p0 = self._latest().pos.copy()
-        self._sp_pos = p0
-        self._sp_yaw = yaw_wxyz(self.traj.quat[-1])
-        target = self._inside_volume(p0 + [0.0, 0.0, fc.lift_height_m])
-        self._move(mode, target, self._sp_yaw, fc.lift_speed_mps, abortable=False)
-        # the magnet and the stylus arm hold the drone on the board until the position integrators
-        # build up: keep the target until it is clear, so the next move does not drag the stylus
-        clear_z = p0[2] + 0.5 * (target[2] - p0[2])
-        t_end = self.backend.clock() + fc.lift_timeout_s
-        while self._latest().pos[2] < clear_z and self.backend.clock() < t_end:
-            self._hold_here(mode, 0.1)
-        self._streaming = False
-        if self._latest().pos[2] < clear_z:
-            self._land_in_place = True
-            self._event(
-                f"{mode}: still on the board after {fc.lift_timeout_s:g} s (the magnet holds the "
-                "stylus): landing in place"
-            )
-            return
-        self._event(f"{mode}: lifted off the board")
-
-    def _abort_lift(self) -> None:
-        self._event(f"aborting: {self._abort_reason}")
-        if self._streaming:
-            self._lift("abort")
-            return
-        p = np.asarray(self._sp_pos, float)
-        if not np.all(np.isfinite(p)):
-            p = self._latest().pos.copy()
-        target = p + [0.0, 0.0, self.fc.lift_height_m]
-        target[2] = max(target[2], self._start[2] + self.fc.lift_height_m)
-        self._move("abort", self._inside_volume(target), self._sp_yaw, self.fc.goto_speed_mps,
-                   abortable=False)  # fmt: skip
-
-    def _inside_volume(self, p_board: np.ndarray) -> np.ndarray:
-        """``p_board`` moved (in the world frame) into the flight volume."""
-        w = self.backend.board.pos_to_world(p_board)
-        w = np.clip(w, np.asarray(self.fc.volume_min_m), np.asarray(self.fc.volume_max_m))
-        return self.backend.board.pos_to_board(w)
-
-    def _land(self) -> None:
-        """Streamed: above the landing point (unless landing in place), down to the take-off
-        height, then, once the estimate is on the ground, notify-stop and the high-level stop."""
-        fc = self.fc
-        here = np.asarray(self._sp_pos, float)
-        if not np.all(np.isfinite(here)):
-            here = self._latest().pos.copy()
-            self._sp_pos = here
-        if self._land_in_place:
-            xy = here[:2]
-        else:
-            xy = self._start[:2] if fc.land_at_takeoff else np.asarray(fc.landing_xy_m, float)
-            z_to = float(self._start[2] + fc.takeoff_height_m)
-            above = np.array([xy[0], xy[1], max(z_to, float(here[2]))])
-            self._move("goto", above, self._sp_yaw, fc.goto_speed_mps, abortable=False)
-        # the touch-down is the high-level commander's: once sent, a landing ends on the ground
-        # with the motors stopped by the drone itself, whatever happens to the link
-        tel = self._latest()
-        dur = max(float(tel.pos[2] - self._start[2]) / fc.land_speed_mps, 0.5)
-        self._mode = "land"
-        self.backend.hl_land(float(self._start[2]), dur)
-        self._handed_over = True
-        self._wait(HANDOVER_GAP_S)  # the last streamed setpoint holds meanwhile (0.5 s watchdog)
-        self.backend.notify_setpoint_stop(0)
-        self._streaming = False
-        self._sp_pos = np.array([xy[0], xy[1], self._start[2]])
-        self._sp_vel = np.full(3, math.nan)
-        self._event(f"land: {dur:.2f} s (high-level, keeping the heading)")
-        self._confirm_landing(dur)
-        self._wait(dur + fc.settle_s)
-        self._mode = "landed"
-        t_end = self.backend.clock() + 5.0
-        while self._latest().pos[2] > self._start[2] + fc.landed_height_m:
-            if self.backend.clock() > t_end:
-                self._event("still above the landing height 5 s after the landing: not sending "
-                            "the stop (the drone stops its motors when its landing ends)")  # fmt: skip
-                self._airborne = False
-                return
-            self._tick()
-        self.backend.hl_stop()
-        self._airborne = False
-        self._on_ground = True
-        self._event("landed")
-        self._wait(0.1)
-
-    def _confirm_landing(self, dur: float) -> None:
-        """Where the supervisor reports it, check that the high-level commander has taken over
-        (within 0.3 s); if not, send the landing again (the priority is relaxed by now)."""
-        t_end = self.backend.clock() + 0.3
-        while self.backend.clock() < t_end:
-            bits = self.backend.supervisor_info()
-            if bits is None or bits & HL_ACTIVE:
-                return
-            self._tick()
-        self._event("the high-level commander had not taken the landing over: sent again")
-        self.backend.hl_land(float(self._start[2]), dur)
-
-    def _wait(self, seconds: float) -> None:
-        """Log ticks for ``seconds`` without sending anything (on the ground only)."""
-        t_end = self.backend.clock() + seconds
-        while self.backend.clock() < t_end:
-            self._tick()
-
-    def _emergency_land(self, reason: str) -> None:
-        """After an exception in the air: lift off the board and land, as cleanly as possible."""
-        if self._abort_reason is None:
-            self._abort_reason = reason
-        if self._handed_over:  # the drone's own landing is under way: streaming would stop it
-            self._best_effort_land()
-            return
-        try:
-            self._abort_lift()
-            self._land()
-        except LinkLost:
-            self._best_effort_land()
-        except BaseException:  # noqa: BLE001
-            self._best_effort_land()
-            raise
-
-    def _best_effort_land(self) -> None:
-        """The link is gone or broken: ask for a high-level landing in case anything still gets
-        through (it takes over once the notify-stop arrives); otherwise the watchdog acts."""
-        if not self._airborne:
-            return
-        try:
-            self.backend.hl_land(float(self._start[2]), 3.0)
-            self.backend.sleep_until(self.backend.clock() + HANDOVER_GAP_S)
-            self.backend.notify_setpoint_stop(0)
-        except Exception:  # noqa: BLE001 - nothing more can be done over a dead link
-            pass
 
     # ----- ticks -----
     def _latest(self) -> Telemetry:

@@ -9,6 +9,7 @@ as fast as the simulator.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -132,6 +133,12 @@ class SimBackend:
     def dropped_log_packets(self) -> int:
         """None are lost: there is no link."""
         return 0
+
+    def write_ink(self, png: Path, log_csv: Path) -> bool:
+        """The simulated board's ink image."""
+        from magnasketch.sim.ink import render_ink
+
+        return render_ink(self.vehicle, png)
 
     def can_upload(self) -> bool:
         """The simulated high-level commander runs uploaded polynomials."""
