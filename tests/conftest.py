@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-# test doubles (the kinematic stand-in) and flight helpers, importable from every test folder
+# the test doubles (the kinematic stand-in), importable from every test folder
 sys.path.insert(0, str(Path(__file__).resolve().parent / "doubles"))
 
 REPO = Path(__file__).resolve().parents[1]

@@ -20,8 +20,8 @@ MAP_TERMS = (6, 10)
 class FlightConfig:
     """Flight sequence, board placement in the positioning frame, and safety limits."""
 
-    takeoff_height_m: float = fld(0.25, "m", "high-level take-off height above the start")
-    takeoff_speed_mps: float = fld(0.5, "m/s", "high-level take-off speed")
+    takeoff_height_m: float = fld(0.25, "m", "take-off height above the start (streamed)")
+    takeoff_speed_mps: float = fld(0.5, "m/s", "take-off speed (streamed)")
     board_origin_m: tuple[float, float, float] = fld(
         (0.0, 0.0, 0.0), "m", "board centre in the positioning frame (z = drawing surface)"
     )
@@ -89,20 +89,20 @@ class FlightConfig:
         False,
         "",
         "simulator only: upload the drawing as piecewise polynomials (31 pieces at most) and run it "
-        "on the high-level commander instead of streaming it (benchmarks/accuracy.py --upload)",
+        "on the high-level commander instead of streaming it ([flight] upload = true in a --config file)",
     )
     upload_tol_m: float = fld(
         1e-4, "m", "largest deviation of the uploaded polynomials from the setpoints"
     )
-    goto_speed_mps: float = fld(0.2, "m/s", "speed of high-level moves between points")
+    goto_speed_mps: float = fld(0.2, "m/s", "speed of the streamed moves between points")
     approach_height_m: float = fld(0.05, "m", "hover this high above the first point first")
     descend_speed_mps: float = fld(0.05, "m/s", "speed of the descent to the first point")
     hold_s: float = fld(1.0, "s", "stream the first point this long before drawing")
     lift_height_m: float = fld(0.05, "m", "lift this far up after the last point (or on abort)")
-    lift_speed_mps: float = fld(0.1, "m/s", "low-level lift off the board before the handover")
+    lift_speed_mps: float = fld(0.1, "m/s", "speed of the streamed lift off the board")
     lift_timeout_s: float = fld(3.0, "s", "keep pulling up this long at most until off the board")
     land_speed_mps: float = fld(0.2, "m/s", "high-level landing speed")
-    settle_s: float = fld(0.3, "s", "wait this long after each high-level move")
+    settle_s: float = fld(0.3, "s", "hold this long after each move")
     land_at_takeoff: bool = fld(True, "", "land where the drone took off (else at landing_xy_m)")
     landing_xy_m: tuple[float, float] = fld((0.0, 0.0), "m", "landing point, board frame")
     estimator_var_max_m2: float = fld(

@@ -36,7 +36,7 @@ class Telemetry:
     lh_active: float = math.nan
     """``lighthouse.bsActive``: bitmap of the base stations in use (NaN: no Lighthouse deck)."""
     supervisor: float = math.nan
-    """``supervisor.info`` bitfield (:mod:`magnasketch.flight.supervisor`; NaN: not reported)."""
+    """``supervisor.info`` bitfield (:mod:`magnasketch.firmware.supervisor`; NaN: not reported)."""
 
 
 class LinkLost(Exception):
@@ -97,7 +97,7 @@ class Backend(Protocol):
 
     def hl_land(self, z_m: float, duration_s: float) -> None:
         """High-level landing to the board-frame height ``z_m``, keeping the current yaw (motors
-        stop at the end): the last resort when the link breaks."""
+        stop at the end): the normal landing, and the last resort when the link breaks."""
 
     def hl_stop(self) -> None:
         """Stop the high-level commander (motors off): only ever sent on the ground."""

@@ -17,8 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from magnasketch.board import BoardPose, fit_board_pose
-from magnasketch.board.fit import board_points
+from magnasketch.board import BoardPose, board_points, fit_board_pose
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.fileio import atomic_write_text

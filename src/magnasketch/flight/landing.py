@@ -68,8 +68,9 @@ class LandingSteps:
         return self.backend.board.pos_to_board(w)
 
     def _land(self) -> None:
-        """Streamed: above the landing point (unless landing in place), down to the take-off
-        height, then, once the estimate is on the ground, notify-stop and the high-level stop."""
+        """Streamed above the landing point (unless landing in place); there the high-level
+        landing, the notify-stop 50 ms later, and the high-level stop once the estimate is on
+        the ground."""
         fc = self.fc
         here = np.asarray(self._sp_pos, float)
         if not np.all(np.isfinite(here)):

@@ -35,8 +35,7 @@ from collections import deque
 
 import numpy as np
 
-from magnasketch.board import BoardPose, fit_board_pose
-from magnasketch.board.fit import board_points
+from magnasketch.board import BoardPose, board_points, fit_board_pose
 from magnasketch.config.sim import SimConfig
 from magnasketch.errors import UserError
 
