@@ -44,3 +44,14 @@ def fast_config(preset: str = "cf21", **flight: object):  # noqa: ANN201
     }
     base.update(flight)
     return load_config(preset, overrides={"flight": base})
+
+
+def phases(log) -> list[str]:  # noqa: ANN001
+    """The flight phases a log went through, in order, each once per stretch."""
+    from magnasketch.flightlog import MODES
+
+    out: list[str] = []
+    for m in log.col("mode").astype(int):
+        if not out or out[-1] != MODES[m]:
+            out.append(MODES[m])
+    return out

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 from helpers import fast_config, figure8
+from helpers import phases as _modes
 
 from magnasketch.config import override
 from magnasketch.errors import UserError
@@ -55,14 +56,6 @@ def _fly(tmp_path, cfg, traj=None, backend=None):  # noqa: ANN001, ANN202
     b = backend(v) if backend else Spy(v)
     seq = FlightSequence(b, traj or figure8(), cfg, tmp_path / "log.csv")
     return seq, b, v
-
-
-def _modes(log) -> list[str]:  # noqa: ANN001
-    out: list[str] = []
-    for m in log.col("mode").astype(int):
-        if not out or out[-1] != MODES[m]:
-            out.append(MODES[m])
-    return out
 
 
 def test_a_normal_flight_streams_every_phase_and_restores_what_it_set(tmp_path) -> None:  # noqa: ANN001

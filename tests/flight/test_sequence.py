@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from helpers import fast_config, figure8
+from helpers import phases as _modes
 from standin import KinematicStandIn
 
 from magnasketch.config import load_config
@@ -63,14 +64,6 @@ def _fly(tmp_path, vehicle=None, traj=None, cfg=None, hooks=None):  # noqa: ANN0
     seq = FlightSequence(spy, traj or figure8(), cfg, tmp_path / "log.csv")
     spy.seq = seq
     return seq, spy, v
-
-
-def _modes(log) -> list[str]:  # noqa: ANN001
-    out: list[str] = []
-    for m in log.col("mode").astype(int):
-        if not out or out[-1] != MODES[m]:
-            out.append(MODES[m])
-    return out
 
 
 def test_completed_flight_phases_streamed(tmp_path) -> None:  # noqa: ANN001
