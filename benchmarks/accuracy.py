@@ -22,13 +22,18 @@ from pathlib import Path
 
 import numpy as np
 
-from magnasketch.compare import drawing_spec, fly_ours, ours_setpoints_report, paper_config
 from magnasketch.config import load_config, preset
 from magnasketch.drawing import load_drawing
 from magnasketch.flight.online import OnlineCorrection
 from magnasketch.mpc.tracker import track
+from magnasketch.paper.comparison import (
+    drawing_spec,
+    fly_ours,
+    method_config,
+    ours_setpoints_report,
+)
+from magnasketch.paper.fly import fly_paper
 from magnasketch.planning.planner import plan
-from magnasketch.sim.sequence import fly_hl_baseline, fly_lowlevel
 
 TARGETS = "targets: spatial mean <= 2 mm, p95 <= 5 mm; temporal x, y <= 5 mm; coverage >= 98 %; stray <= 1 %"
 
@@ -77,11 +82,7 @@ def run_drawing(
     board_cfg, drawing, ref, sp, _ = ours_prepared(name, cfg)
     strokes = list(drawing.strokes)
     out: dict[str, list[dict[str, float]]] = {m: [] for m in methods}
-    pcfg = paper_config("paper", board_cfg, name)
-    if name in ("figure8", "circle", "cloud"):
-        pcfg = dataclasses.replace(
-            pcfg, planning=dataclasses.replace(pcfg.planning, speed_mps=drawing.pen_down_m / 10.0)
-        )
+    pcfg = method_config("mpc-magnet", board_cfg, name, drawing.pen_down_m)
     pref = plan(drawing, pcfg).reference
     ptraj, _ = track(pref, pcfg)
     times = {
@@ -91,10 +92,10 @@ def run_drawing(
     for seed in range(seeds):
         d = tmp / f"{name}-{seed}"
         if "hl" in out:
-            res = fly_hl_baseline(board_cfg, pref, d / "hl", seed=seed, strokes=strokes)
+            res = fly_paper(board_cfg, pref, d / "hl", seed=seed, strokes=strokes)
             out["hl"].append(metrics_row(res.metrics))
         if "paper mpc+pid" in out:
-            res = fly_lowlevel(board_cfg, ptraj, d / "ll", seed=seed, strokes=strokes)
+            res = fly_paper(board_cfg, ptraj, d / "ll", seed=seed, strokes=strokes)
             out["paper mpc+pid"].append(metrics_row(res.metrics))
         out["ours"].append(metrics_row(fly_ours(sp, strokes, board_cfg, d / "ours", seed)[0]))
     out["_times"] = [times]  # type: ignore[list-item]

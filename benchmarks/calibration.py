@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from magnasketch.config import iter_fields, load_config, override
-from magnasketch.sim.paperflights import (
+from magnasketch.paper.flights import (
     FLIGHTS,
     PAPER_FLIGHTS,
     flight_config,
@@ -40,17 +40,17 @@ def main() -> None:
     ap.add_argument(
         "--paper-approach",
         action="store_true",
-        help="take off and approach exactly as the paper's scripts (paperflights.paper_approach)",
+        help="take off and approach exactly as the paper's scripts (magnasketch.paper.flights.paper_approach)",
     )
     args = ap.parse_args()
     cfg = load_config(args.preset, args.config)
-    # the TOML's [sim] settings win over how the paper flew (PAPER_FLIGHTS, each log's jitter)
-    mine = tomllib.loads(Path(args.config).read_text()).get("sim", {}) if args.config else {}
-    print("parameters (sim section, as the paper flew; jitter per log below):")
-    for sec, name, value, unit, _ in iter_fields(override(cfg, {"sim": {**PAPER_FLIGHTS, **mine}})):
-        if sec == "sim" and (
-            name.startswith(("pid_", "thrust", "motor", "lighthouse", "seq", "hl", "ll", "mel",
-                             "board"))
+    # the TOML's [sim] and [paper] settings win over how the paper flew (PAPER_FLIGHTS, jitter)
+    toml = tomllib.loads(Path(args.config).read_text()) if args.config else {}
+    mine = {sec: toml[sec] for sec in ("sim", "paper") if sec in toml}
+    print("parameters (sim and paper sections, as the paper flew; jitter per log below):")
+    for sec, name, value, unit, _ in iter_fields(override(override(cfg, PAPER_FLIGHTS), mine)):
+        if sec == "paper" or sec == "sim" and (
+            name.startswith(("pid_", "thrust", "motor", "lighthouse", "mel", "board"))
         ):  # fmt: skip
             print(f"  {sec}.{name} = {value} {unit}")
     print(f"  model: mass {cfg.model.mass_kg:.5f} kg, contact {cfg.model.contact}, "

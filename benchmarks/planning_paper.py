@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from magnasketch.config import load_config
-from magnasketch.planning.compare import format_rows, paper_comparison
+from magnasketch.paper.plans import format_rows, paper_comparison
 
 DEFAULT_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "paper" / "waypoints"
 

@@ -10,7 +10,7 @@ and after 10 simulated minutes of hovering (it must stay flat). Same as ``magnas
 from __future__ import annotations
 
 from magnasketch.config import load_config
-from magnasketch.sim.bench import report
+from magnasketch.simspeed import report
 
 if __name__ == "__main__":
     report(load_config())

@@ -92,3 +92,17 @@ def test_board_maps_of_either_order_and_the_old_calibration_flag_load(tmp_path) 
 def test_missing_config_file(tmp_path) -> None:
     with pytest.raises(UserError, match="not found"):
         load_config(toml_path=tmp_path / "absent.toml")
+
+
+def test_the_paper_sequence_settings_of_old_files_load_in_the_paper_section(tmp_path) -> None:
+    f = tmp_path / "old.toml"
+    f.write_text("[sim]\nseq_hold_height_m = 0.018\nhl_speed_mps = 0.05\ncontroller = 'mellinger'\n"
+                 "noise = 'none'\n")  # fmt: skip
+    cfg = load_config(toml_path=f)
+    assert cfg.paper.hold_height_m == 0.018
+    assert cfg.paper.waypoint_speed_mps == 0.05
+    assert cfg.paper.controller == "mellinger"
+    assert cfg.sim.noise == "none"
+    f.write_text("[paper]\ncontroller = 'lqr'\n")
+    with pytest.raises(UserError, match="paper.controller"):
+        load_config(toml_path=f)

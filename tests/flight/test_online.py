@@ -37,7 +37,7 @@ def test_the_flight_sequence_applies_the_correction(tmp_path) -> None:  # noqa: 
     from magnasketch.config import load_config
     from magnasketch.flight.run import fly, make_backend
     from magnasketch.flightlog import MODES, read_flight_log
-    from magnasketch.sim.bench import circle_trajectory
+    from magnasketch.simspeed import circle_trajectory
 
     cfg = load_config()
     traj = circle_trajectory(400)

@@ -55,7 +55,7 @@ def test_an_uploaded_simulated_flight_draws(tmp_path) -> None:  # noqa: ANN001
     from magnasketch.board import BoardPose
     from magnasketch.config import load_config
     from magnasketch.flight.run import fly, make_backend
-    from magnasketch.sim.bench import circle_trajectory
+    from magnasketch.simspeed import circle_trajectory
 
     cfg = load_config()
     cfg = dataclasses.replace(

@@ -124,7 +124,7 @@ def test_strokes_outside_board_and_empty_drawing(tmp_path: Path, paper_dir: Path
 
 
 def test_paper_comparison_rows(paper_dir: Path) -> None:
-    from magnasketch.planning.compare import format_rows, paper_comparison
+    from magnasketch.paper.plans import format_rows, paper_comparison
 
     rows = paper_comparison(paper_dir / "waypoints", load_config())
     assert {r.shape for r in rows} == {"figure-8", "circle", "cloud"}

@@ -104,12 +104,12 @@ def test_unknown_controller_exit_code_2_no_traceback(tmp_path: Path) -> None:
 
 def test_crash_ends_run_with_status_and_keeps_log(tmp_path: Path) -> None:
     from magnasketch.config import load_config
-    from magnasketch.sim.sequence import fly_lowlevel
+    from magnasketch.paper.fly import fly_paper
 
     cfg = load_config(overrides={"sim": {"crash_tilt_deg": 3.0}})  # any real manoeuvre "flips"
     traj = line_trajectory()
     traj.x[:, 0] += np.where(traj.t > 1.0, 0.15, 0.0)  # a 15 cm jump mid-drawing
-    res = fly_lowlevel(cfg, traj, tmp_path, noise="none")
+    res = fly_paper(cfg, traj, tmp_path, noise="none")
     assert res.status.startswith("crashed: flipped")
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["status"] == res.status
@@ -119,14 +119,14 @@ def test_crash_ends_run_with_status_and_keeps_log(tmp_path: Path) -> None:
 
 def test_hl_baseline_flies_one_go_to_per_waypoint(tmp_path: Path) -> None:
     from magnasketch.config import load_config
+    from magnasketch.paper.fly import fly_paper
     from magnasketch.reference import Reference
-    from magnasketch.sim.sequence import fly_hl_baseline
 
     n = 200
     pts = np.column_stack([np.linspace(-0.05, 0.05, n), np.zeros(n), np.zeros(n)])
     z = np.zeros((n, 3))
     ref = Reference(np.arange(n) * 0.01, pts, z, z, np.zeros(n), np.ones(n))
-    res = fly_hl_baseline(load_config(), ref, tmp_path, noise="none")
+    res = fly_paper(load_config(), ref, tmp_path, noise="none")
     assert res.status == "ok"
     log = read_flight_log(tmp_path / "log.csv")
     draw = log.col("mode") == MODES.index("draw")
@@ -227,9 +227,9 @@ def test_radio_latency_and_loss(tmp_path: Path) -> None:
 def test_paper_preset_cannot_take_off(tmp_path: Path) -> None:
     """The paper's constant 2 N magnet is 4x the Crazyflie's thrust: the run says so."""
     from magnasketch.config import load_config
-    from magnasketch.sim.sequence import fly_lowlevel
+    from magnasketch.paper.fly import fly_paper
 
-    res = fly_lowlevel(load_config("paper"), line_trajectory(50), tmp_path, noise="none")
+    res = fly_paper(load_config("paper"), line_trajectory(50), tmp_path, noise="none")
     assert res.status.startswith("failed: did not take off")
     assert json.loads((tmp_path / "metrics.json").read_text())["status"] == res.status
 
@@ -237,25 +237,25 @@ def test_paper_preset_cannot_take_off(tmp_path: Path) -> None:
 def test_a_short_paper_style_take_off_is_not_a_failed_one(tmp_path: Path) -> None:
     """The paper's scripts take off in 0.5 s and go on at once: still climbing is not failing."""
     from magnasketch.config import load_config, override
-    from magnasketch.sim.sequence import fly_lowlevel
+    from magnasketch.paper.fly import fly_paper
 
-    cfg = override(load_config(), {"sim": {"seq_takeoff_duration_s": 0.5, "seq_settle_s": 0.0,
-                                           "seq_takeoff_height_m": 0.46}})  # fmt: skip
-    res = fly_lowlevel(cfg, line_trajectory(50), tmp_path, noise="none")
+    cfg = override(load_config(), {"paper": {"takeoff_duration_s": 0.5, "settle_s": 0.0,
+                                             "takeoff_height_m": 0.46}})  # fmt: skip
+    res = fly_paper(cfg, line_trajectory(50), tmp_path, noise="none")
     assert res.status == "ok", res.status
 
 
 def test_mellinger_uses_the_feedforward_the_pid_drops(tmp_path: Path) -> None:
     """Same circle, same sequence: Mellinger's temporal error is a fraction of the PID's."""
     from magnasketch.config import load_config
-    from magnasketch.sim.bench import circle_trajectory
-    from magnasketch.sim.sequence import fly_lowlevel
+    from magnasketch.paper.fly import fly_paper
+    from magnasketch.simspeed import circle_trajectory
 
     cfg = load_config(overrides={"sim": {"mel_mass_thrust": 0.0}})
     traj = circle_trajectory(800, r=0.08, period_s=8.0)
     te = {}
     for c in ("pid", "mellinger"):
-        res = fly_lowlevel(cfg, traj, tmp_path / c, controller=c, noise="none")
+        res = fly_paper(cfg, traj, tmp_path / c, controller=c, noise="none")
         assert res.status == "ok"
         te[c] = np.hypot(
             res.metrics["temporal_error_mean_m"]["x"], res.metrics["temporal_error_mean_m"]["y"]

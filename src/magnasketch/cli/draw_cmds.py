@@ -110,8 +110,8 @@ def compare(
 ) -> None:
     """The paper's experiment in the simulator: its HL baseline, its MPC without and with magnet
     dynamics through the PID low-level commander, and our pipeline; same drawings and seeds."""
-    from magnasketch.compare import run_compare
     from magnasketch.errors import UserError
+    from magnasketch.paper.comparison import run_compare
     from magnasketch.progress import stage
 
     names = [d for d in (drawings.split(",") if drawings else []) if d] + ([input] if input else [])

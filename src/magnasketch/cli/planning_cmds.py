@@ -140,7 +140,7 @@ def bench_planning(
     config: Path | None = ConfigOpt,
 ) -> None:
     """Our drawing time and speeds vs the paper's timing and its HL baseline (figure-8, circle, cloud)."""
-    from magnasketch.planning.compare import format_rows, paper_comparison
+    from magnasketch.paper.plans import format_rows, paper_comparison
 
     cfg = get_config(preset, config)
     tail = Path("shared", "data", "paper", "waypoints")

@@ -21,7 +21,7 @@ def simulate_cmd(
         Path("run"), "--output", "-o", help="Folder for log.csv, ink.png, metrics.json."
     ),
     controller: str | None = typer.Option(
-        None, "--controller", help="Onboard controller: pid or mellinger (default sim.controller)."
+        None, "--controller", help="Onboard controller: pid or mellinger (default paper.controller, the paper's pid)."
     ),
     noise: str | None = typer.Option(
         None, "--noise", help="Position noise: lighthouse or none (default sim.noise)."
@@ -40,15 +40,16 @@ def simulate_cmd(
     preset: str | None = PresetOpt,
     config: Path | None = ConfigOpt,
 ) -> None:
-    """Simulate the paper's flight sequence and write the log, the ink image and the metrics."""
+    """Fly the paper's way (its flight profile) on the virtual Crazyflie; write the log, the ink
+    image and the metrics."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from magnasketch.paper.fly import fly_paper
     from magnasketch.sim.sensors import NOISE_MODELS
-    from magnasketch.sim.sequence import fly_hl_baseline, fly_lowlevel
     from magnasketch.sim.vehicle import CONTROLLERS
 
     cfg = get_config(preset, config)
-    ctrl = controller or cfg.sim.controller
+    ctrl = controller or cfg.paper.controller
     if ctrl not in CONTROLLERS:
         raise UserError(f"unknown controller {ctrl!r}: choose pid or mellinger")
     nz = noise or cfg.sim.noise
@@ -76,12 +77,12 @@ def simulate_cmd(
         if hl_baseline is not None:
             from magnasketch.reference import read_reference
 
-            result = fly_hl_baseline(cfg, read_reference(hl_baseline), output, **kw)  # type: ignore[arg-type]
+            result = fly_paper(cfg, read_reference(hl_baseline), output, **kw)  # type: ignore[arg-type]
         else:
             from magnasketch.trajectory import read_trajectory
 
             assert trajectory is not None
-            result = fly_lowlevel(cfg, read_trajectory(trajectory), output, **kw)  # type: ignore[arg-type]
+            result = fly_paper(cfg, read_trajectory(trajectory), output, **kw)  # type: ignore[arg-type]
     m = result.metrics
     te = m["temporal_error_mean_m"]
     assert isinstance(te, dict)
@@ -108,6 +109,6 @@ def bench_sim_cmd(
     config: Path | None = ConfigOpt,
 ) -> None:
     """Simulator real-time factor (15 s flight, 1 kHz physics) and memory over a long flight."""
-    from magnasketch.sim.bench import report
+    from magnasketch.simspeed import report
 
     report(get_config(preset, config), typer.echo, minutes)

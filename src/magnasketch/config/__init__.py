@@ -17,6 +17,7 @@ from typing import Any, get_args, get_type_hints
 from magnasketch.config.drawing import BoardConfig, DrawingConfig
 from magnasketch.config.flight import MAP_TERMS, FlightConfig
 from magnasketch.config.model import PAPER_KT_N, ModelParams, MPCConfig
+from magnasketch.config.paper import PaperConfig
 from magnasketch.config.planning import PlanningConfig
 from magnasketch.config.results import ResultsConfig
 from magnasketch.config.sim import SimConfig
@@ -31,6 +32,7 @@ __all__ = [
     "PlanningConfig",
     "SimConfig",
     "FlightConfig",
+    "PaperConfig",
     "ResultsConfig",
     "PRESETS",
     "DEFAULT_PRESET",
@@ -53,6 +55,7 @@ class Config:
     planning: PlanningConfig = field(default_factory=PlanningConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     flight: FlightConfig = field(default_factory=FlightConfig)
+    paper: PaperConfig = field(default_factory=PaperConfig)
     results: ResultsConfig = field(default_factory=ResultsConfig)
 
     @property
@@ -185,7 +188,7 @@ def override(cfg: Config, values: dict[str, Any], source: str = "overrides") -> 
     """Return ``cfg`` with ``{section: {field: value}}`` applied, checking names and types."""
     sections = {f.name for f in dataclasses.fields(cfg)} - {"preset"}
     changes: dict[str, Any] = {}
-    for sec, table in values.items():
+    for sec, table in _moved(values).items():
         if sec == "preset":
             continue
         if sec not in sections:
@@ -215,6 +218,38 @@ def override(cfg: Config, values: dict[str, Any], source: str = "overrides") -> 
 
 
 BOARD_CALIBRATIONS = ("grid", "origin", "none")
+
+MOVED: dict[tuple[str, str], tuple[str, str]] = {
+    ("sim", "seq_takeoff_height_m"): ("paper", "takeoff_height_m"),
+    ("sim", "seq_takeoff_duration_s"): ("paper", "takeoff_duration_s"),
+    ("sim", "seq_approach_height_m"): ("paper", "approach_height_m"),
+    ("sim", "seq_goto_speed_mps"): ("paper", "goto_speed_mps"),
+    ("sim", "seq_settle_s"): ("paper", "settle_s"),
+    ("sim", "seq_hold_s"): ("paper", "hold_s"),
+    ("sim", "seq_hold_height_m"): ("paper", "hold_height_m"),
+    ("sim", "seq_land_duration_s"): ("paper", "land_duration_s"),
+    ("sim", "hl_speed_mps"): ("paper", "waypoint_speed_mps"),
+    ("sim", "hl_loop_overhead_s"): ("paper", "waypoint_overhead_s"),
+    ("sim", "ll_loop_overhead_s"): ("paper", "setpoint_overhead_s"),
+    ("sim", "controller"): ("paper", "controller"),
+}
+"""Settings that moved to another section: (section, old key) -> (section, new key)."""
+
+
+def _moved(values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` with the settings of :data:`MOVED` under their new section and name."""
+    out: dict[str, Any] = {}
+    for sec, table in values.items():
+        if not isinstance(table, dict):
+            out[sec] = table
+            continue
+        for key, raw in table.items():
+            new_sec, new_key = MOVED.get((sec, key), (sec, key))
+            dest = out.setdefault(new_sec, {})
+            if isinstance(dest, dict):
+                dest[new_key] = raw
+    return out
+
 
 RENAMED: dict[tuple[str, str], Callable[[Any], tuple[str, Any]]] = {
     # a flag before it had three values; anything else stays an unknown setting
@@ -293,8 +328,9 @@ def _validate(cfg: Config, source: str) -> None:
         )
     if not 1e-6 <= cfg.flight.upload_tol_m <= 0.01:
         raise UserError(f"{source}: flight.upload_tol_m must be between 1e-6 and 0.01 m")
-    if cfg.flight.controller not in ("pid", "mellinger"):
-        raise UserError(f"{source}: flight.controller must be 'pid' or 'mellinger'")
+    for name, controller in (("flight", cfg.flight.controller), ("paper", cfg.paper.controller)):
+        if controller not in ("pid", "mellinger"):
+            raise UserError(f"{source}: {name}.controller must be 'pid' or 'mellinger'")
     if not 0 <= cfg.flight.compensation_iterations <= 30:
         raise UserError(f"{source}: flight.compensation_iterations must be between 0 and 30")
     if cfg.mpc.terminal not in ("lqr", "q"):

@@ -14,10 +14,9 @@ from magnasketch.config.fields import fld
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Virtual Crazyflie: physics, firmware, sensors, radio, board/ink, crash rules, sequences."""
+    """Virtual Crazyflie: physics, firmware, sensors, radio, board/ink, crash rules."""
 
     physics_hz: float = fld(1000.0, "Hz", "rigid-body integration rate (the firmware's main loop)")
-    controller: str = fld("pid", "", "onboard controller: 'pid' or 'mellinger'")
     noise: str = fld("lighthouse", "", "position estimate noise: 'lighthouse' or 'none'")
     seed: int = fld(0, "", "random seed")
     ink_width_m: float = fld(0.001, "m", "width of the line the stylus leaves")
@@ -53,7 +52,11 @@ class SimConfig:
         "reset the PID controller when the setpoint mode changes (firmware 2026.08, PR #1645); "
         "firmware up to 2025.12 (the paper flew 2024) resets it only while the thrust is 0",
     )
-    thrust_base_pwm: float = fld(36000.0, "PWM", "PID hover thrust feed-forward (of 65535)")
+    thrust_base_pwm: float = fld(
+        36000.0,
+        "PWM",
+        "the drone's stored posCtlPid.thrustBase, the PID's hover feed-forward (of 65535)",
+    )
     thrust_min_pwm: float = fld(20000.0, "PWM", "PID minimum thrust while flying")
     rp_limit_deg: float = fld(20.0, "deg", "PID roll/pitch limit")
     vel_max_mps: float = fld(1.0, "m/s", "PID position loop velocity limit (x 1.1 overhead)")
@@ -167,7 +170,9 @@ class SimConfig:
     radio_jitter_s: float = fld(0.0, "s", "uniform extra latency 0..this")
     radio_loss: float = fld(0.0, "1", "fraction of streamed setpoints lost")
     radio_downlink_pps: float = fld(
-        500.0, "1/s", "sim-server: downlink packets per second the radio link carries (0 = no limit)"
+        500.0,
+        "1/s",
+        "sim-server: downlink packets per second the radio link carries (0 = no limit)",
     )
     radio_tx_queue: int = fld(
         200, "", "sim-server: the firmware's CRTP transmit queue; log packets beyond it are dropped"
@@ -180,25 +185,3 @@ class SimConfig:
     crash_tilt_deg: float = fld(75.0, "deg", "tilt beyond this is a crash (flipped)")
     crash_normal_force_N: float = fld(3.0, "N", "board normal force beyond this is a crash")
     crash_speed_mps: float = fld(1.5, "m/s", "hitting the floor faster than this is a crash")
-
-    # --- the paper's sequences ---
-    seq_takeoff_height_m: float = fld(0.25, "m", "high-level take-off height above the board")
-    seq_takeoff_duration_s: float = fld(2.0, "s", "high-level take-off duration")
-    seq_approach_height_m: float = fld(0.018, "m", "go_to the start this far above the board")
-    seq_goto_speed_mps: float = fld(0.2, "m/s", "speed of the go_to moves (duration rule)")
-    seq_settle_s: float = fld(1.0, "s", "wait after take-off and after the approach")
-    seq_hold_s: float = fld(1.75, "s", "hold the first full-state setpoint this long")
-    seq_hold_height_m: float = fld(
-        0.0,
-        "m",
-        "hold the first setpoint this far above its z, then step down to the drawing (the paper's "
-        "scripts: 0.018, the go_to height; the HL baseline then also approaches at that height)",
-    )
-    seq_land_duration_s: float = fld(2.0, "s", "high-level landing duration")
-    hl_speed_mps: float = fld(0.075, "m/s", "HL baseline: go_to speed per waypoint")
-    hl_loop_overhead_s: float = fld(0.0, "s", "HL baseline: extra host time per waypoint")
-    ll_loop_overhead_s: float = fld(
-        0.0,
-        "s",
-        "low-level sequence: host time per setpoint beyond 10 ms (the paper's busy-wait loop: ~0)",
-    )

@@ -155,10 +155,11 @@ def _write_summary(out: Path, r: FlightResult) -> None:
         "plan": asdict(r.plan) if r.plan else None,
         "events": [{"t_s": round(t, 3), "event": e} for t, e in r.events],
     }
-    atomic_write_text(out / "flight.json", json.dumps(d, indent=2, default=_json_default) + "\n")
+    atomic_write_text(out / "flight.json", json.dumps(d, indent=2, default=json_default) + "\n")
 
 
-def _json_default(o: Any) -> Any:
+def json_default(o: Any) -> Any:
+    """For json.dumps: numpy scalars as Python numbers, non-finite floats as null, else str."""
     if isinstance(o, float) and not math.isfinite(o):
         return None
     if isinstance(o, np.generic):
@@ -180,4 +181,4 @@ def write_metrics(
         m = compute_metrics(log, strokes, status="ok" if status == "landed" else status)
     except Exception as e:  # noqa: BLE001 - metrics must not hide a flight's outcome
         m = {"error": f"metrics failed: {e}"}
-    atomic_write_text(out / "metrics.json", json.dumps(m, indent=2, default=_json_default) + "\n")
+    atomic_write_text(out / "metrics.json", json.dumps(m, indent=2, default=json_default) + "\n")

@@ -1,4 +1,5 @@
-"""The one flight sequence, used unchanged by the in-process simulator and a real Crazyflie.
+"""The one flight sequence, used unchanged by the in-process simulator and a real Crazyflie; the
+paper's way of flying is a profile of it (:mod:`magnasketch.flight.paper_profile`).
 
 Phases (``magnasketch.flightlog.MODES``): idle (connect; parameters read, written and read back;
 estimator reset and settle on the position variances; live checks; supervisor, arming) -> takeoff
@@ -38,6 +39,7 @@ from magnasketch.flight.logthread import ThreadedLogWriter
 from magnasketch.flight.moves import min_jerk, move_duration, yaw_quat_xyzw
 from magnasketch.flight.onground import GroundSteps
 from magnasketch.flight.pacing import PacingStats, pacing_stats
+from magnasketch.flight.paper_profile import PROFILES, PaperSteps
 from magnasketch.flight.preflight import (
     CONTROLLERS,
     ParamPlan,
@@ -48,6 +50,7 @@ from magnasketch.model.attitude import yaw_wxyz
 from magnasketch.trajectory import Trajectory
 
 _NO_REF = np.full(3, math.nan)
+_SP = FLIGHTLOG_HEADER.index("sp_x")
 LEFT_GROUND_FRACTION = 0.5
 """After the take-off the estimate must have risen this share of the take-off height."""
 MONITORED = ("takeoff", "goto", "descend", "hold", "draw")
@@ -75,8 +78,12 @@ class FlightResult:
     params: list[str] = field(default_factory=list)
 
 
-class FlightSequence(GroundSteps, LandingSteps):
-    """Fly ``traj`` (board frame) with ``backend``, logging every tick to ``log_path``."""
+class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
+    """Fly ``traj`` (board frame) with ``backend``, logging every tick to ``log_path``.
+
+    ``profile``: ``ours`` (above), or the paper's ``paper`` / ``paper-hl``
+    (:mod:`magnasketch.flight.paper_profile`; for ``paper-hl`` the waypoints are ``traj.pos``).
+    ``progress(elapsed_s)`` is called with every log row."""
 
     def __init__(
         self,
@@ -88,16 +95,24 @@ class FlightSequence(GroundSteps, LandingSteps):
         controller: str | None = None,
         on_event: Callable[[str], None] | None = None,
         online: Any = None,
+        profile: str = "ours",
+        progress: Callable[[float], None] | None = None,
     ) -> None:
+        if profile not in PROFILES:
+            raise UserError(f"unknown flight profile {profile!r}: use one of {', '.join(PROFILES)}")
         self.backend = backend
         self.traj = traj
         self.cfg = cfg
         self.fc = cfg.flight
-        self.controller = controller or self.fc.controller
+        self.profile = profile
+        self._progress = progress
+        ours = profile == "ours"
+        self.controller = controller or (self.fc.controller if ours else cfg.paper.controller)
         if self.controller not in CONTROLLERS:
             raise UserError(f"unknown controller {self.controller!r}: use 'pid' or 'mellinger'")
         self.log_path = Path(log_path)
-        self.dt = traj.dt
+        self.dt = traj.dt if ours else 0.01
+        self._monitored = ours
         self._abort_reason: str | None = None
         self._on_event = on_event
         self._mode = "idle"
@@ -139,8 +154,10 @@ class FlightSequence(GroundSteps, LandingSteps):
 
     def run(self) -> FlightResult:
         """Fly. Returns how it ended; raises UserError for a refused flight."""
-        plan = check_trajectory(self.traj, self.cfg, self.backend.board)
-        self.result.plan = plan
+        if self.profile == "ours":
+            self.result.plan = check_trajectory(self.traj, self.cfg, self.backend.board)
+        else:
+            self._check_paper()
         self.backend.connect()
         try:
             self._log = ThreadedLogWriter(self.log_path)
@@ -179,6 +196,9 @@ class FlightSequence(GroundSteps, LandingSteps):
 
     # ----- phases -----
     def _fly(self) -> None:
+        if self.profile != "ours":
+            self._fly_paper()
+            return
         fc, traj = self.fc, self.traj
         self._t0 = self.backend.clock()
         self._next = self._t0
@@ -339,8 +359,11 @@ class FlightSequence(GroundSteps, LandingSteps):
             raise LinkLost("no telemetry received")
         return tel
 
-    def _tick(self, wait: bool = True) -> Telemetry:
-        """Wait for the next tick (unless already there), check the link and limits, log a row."""
+    def _tick(self, wait: bool = True, sent: tuple[np.ndarray, np.ndarray] | None = None
+              ) -> Telemetry:  # fmt: skip
+        """Wait for the next tick (unless already there), check the link and limits, log a row
+        (``sent``: the position and velocity setpoint to log, where finite, instead of the
+        backend's)."""
         if wait:
             self.backend.sleep_until(self._next)
             self._next = max(self._next + self.dt, self.backend.clock() - self.dt)
@@ -353,7 +376,7 @@ class FlightSequence(GroundSteps, LandingSteps):
             if now - self._t0 > self.fc.link_timeout_s:
                 age = "never" if tel is None else f"{now - tel.t_s:.2f} s ago"
                 raise LinkLost(f"no telemetry for {self.fc.link_timeout_s:g} s (last {age})")
-        if tel is not None and self._airborne and self._mode in MONITORED:
+        if tel is not None and self._airborne and self._monitored and self._mode in MONITORED:
             fault = self._monitor.fault(now, self.backend.board.pos_to_world(tel.pos), tel.vbat,
                                         tel)  # fmt: skip
             if fault:
@@ -362,10 +385,14 @@ class FlightSequence(GroundSteps, LandingSteps):
         row = self.backend.log_row(
             MODES.index(self._mode), now - self._t0, self._sp_pos, self._sp_vel, tel
         )
+        if sent is not None and np.all(np.isfinite(sent[0])):
+            row[_SP : _SP + 6] = [*map(float, sent[0]), *map(float, sent[1])]
         if self._log_error is None:
             try:
                 self._log.write([*row[: len(FLIGHTLOG_HEADER) - REF_COLUMNS], *self._ref_pos])
                 self.result.rows += 1
+                if self._progress is not None:
+                    self._progress(now - self._t0)
             except Exception as e:  # noqa: BLE001 - disk full or gone: land, do not crash the flight
                 self._log_error = f"the log cannot be written ({e})"
                 self.request_abort(self._log_error)

@@ -18,7 +18,7 @@ from magnasketch.config import Config, PlanningConfig
 from magnasketch.drawing import Drawing
 from magnasketch.filters import moving_average
 from magnasketch.planning.checks import check_drawing, planning_settings, profile_name
-from magnasketch.planning.paper_profiles import finite_difference_stroke, inverse_curvature_stroke
+from magnasketch.planning.paper_timing import finite_difference_stroke, inverse_curvature_stroke
 from magnasketch.planning.path import clean_polyline, rounded_path, split_at_cusps
 from magnasketch.planning.penup import pen_up_motions
 from magnasketch.planning.profile import plan_speed

@@ -1,6 +1,6 @@
 """Calibration against the paper's real flight logs: per-axis temporal mean error within 35 %.
 
-Each log is flown as the paper flew it (``paperflights.PAPER_FLIGHTS``: its firmware's handover,
+Each log is flown as the paper flew it (``magnasketch.paper.flights.PAPER_FLIGHTS``: its firmware's handover,
 its hold height, its one-point board offsets) with the positioning jitter measured from that log.
 The z error comes mostly from the positioning error field the one-point offsets leave: random, one
 flight's z is 0.5-2x the mean over seeds (benchmarks/calibration.py prints 8-seed means within 35 %),
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from magnasketch.config import load_config
-from magnasketch.sim.paperflights import (
+from magnasketch.paper.flights import (
     FLIGHTS,
     PAPER_FLIGHTS,
     flight_config,
@@ -35,10 +35,10 @@ def test_simulated_paper_flight_matches_its_real_log(paper_dir, flight) -> None:
 
 
 def test_the_paper_setup_is_what_its_scripts_did(paper_dir) -> None:  # noqa: ANN001
-    noisy = flight_config(load_config(), FLIGHTS[1], paper_dir).sim  # figure-8 no-magnet
-    quiet = flight_config(load_config(), FLIGHTS[0], paper_dir).sim
+    noisy_cfg = flight_config(load_config(), FLIGHTS[1], paper_dir)  # figure-8 no-magnet
+    noisy, quiet = noisy_cfg.sim, flight_config(load_config(), FLIGHTS[0], paper_dir).sim
     assert noisy.board_calibration == "origin" and not noisy.pid_reset_on_mode_change
-    assert noisy.seq_hold_height_m == PAPER_FLIGHTS["seq_hold_height_m"]
+    assert noisy_cfg.paper.hold_height_m == PAPER_FLIGHTS["paper"]["hold_height_m"]
     jn = noisy.lighthouse_jitter_m * np.asarray(noisy.lighthouse_jitter_axes)
     jq = quiet.lighthouse_jitter_m * np.asarray(quiet.lighthouse_jitter_axes)
     assert jn[0] > 3 * jq[0] and jn[2] > 3 * jq[2] and jn[1] < 2 * jq[1]  # x and z noisy, y not

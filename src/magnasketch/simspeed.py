@@ -11,7 +11,7 @@ from collections.abc import Callable
 import numpy as np
 
 from magnasketch.config import Config
-from magnasketch.sim.sequence import fly_lowlevel
+from magnasketch.paper.fly import fly_paper
 from magnasketch.sim.vehicle import VirtualCrazyflie
 from magnasketch.trajectory import Trajectory
 
@@ -51,9 +51,9 @@ def circle_trajectory(n: int, r: float = 0.1, period_s: float = 10.0) -> Traject
 def sequence_speed(cfg: Config, n: int = 1500) -> tuple[float, float]:
     """(flight s, wall s) of the paper's sequence over a 15 s circle, with log, ink and metrics."""
     with tempfile.TemporaryDirectory() as tmp:
-        fly_lowlevel(cfg, circle_trajectory(10), tmp)  # warm-up
+        fly_paper(cfg, circle_trajectory(10), tmp)  # warm-up
         t0 = time.perf_counter()
-        res = fly_lowlevel(cfg, circle_trajectory(n), tmp)
+        res = fly_paper(cfg, circle_trajectory(n), tmp)
         wall = time.perf_counter() - t0
     return float(res.metrics["flight_s"]), wall  # type: ignore[arg-type]
 

@@ -17,18 +17,22 @@ import numpy as np
 
 from magnasketch.config import Config, override
 from magnasketch.flightlog import MODES, read_flight_log
+from magnasketch.paper.fly import fly_paper
 from magnasketch.reference import Reference, read_reference
 from magnasketch.sim.noisefit import fit_jitter
-from magnasketch.sim.sequence import fly_hl_baseline, fly_lowlevel
 from magnasketch.trajectory import read_trajectory
 
-PAPER_FLIGHTS: dict[str, object] = {
-    "pid_reset_on_mode_change": False,  # firmware 2024.x: no PID reset at the HL -> LL handover
-    "seq_hold_height_m": 0.018,  # its scripts hold at (and the HL baseline approaches) +18 mm
-    "seq_goto_speed_mps": 0.075,  # its go_to(..., velocity=0.075) to the start
-    "board_calibration": "origin",  # its x/y/z offsets, "measured before run" at the board origin
+PAPER_FLIGHTS: dict[str, dict[str, object]] = {
+    "sim": {
+        "pid_reset_on_mode_change": False,  # firmware 2024.x: no PID reset at the HL -> LL handover
+        "board_calibration": "origin",  # its x/y/z offsets, "measured before run" at the origin
+    },
+    "paper": {
+        "hold_height_m": 0.018,  # its scripts hold at (and the HL baseline approaches) +18 mm
+        "goto_speed_mps": 0.075,  # its go_to(..., velocity=0.075) to the start
+    },
 }
-"""``sim`` settings in which the paper's flights differed from this simulator's defaults."""
+"""``sim`` and ``paper`` settings in which the paper's flights differed from the defaults."""
 
 
 @dataclass(frozen=True)
@@ -67,8 +71,8 @@ def paper_approach(flight: PaperFlight) -> dict[str, float]:
     default_height 0.25 and take_off(velocity=0.5): 0.5 s to z = 0.25 in the Lighthouse frame,
     ~0.46 m above a board at -0.208; then go_to(start + 18 mm, velocity=0.075) at once, its
     duration from cflib's remembered (0, 0, 0.25))."""
-    return {"seq_takeoff_height_m": flight.takeoff_m, "seq_takeoff_duration_s": 0.5,
-            "seq_settle_s": 0.0, "seq_goto_speed_mps": flight.goto_mps}  # fmt: skip
+    return {"takeoff_height_m": flight.takeoff_m, "takeoff_duration_s": 0.5,
+            "settle_s": 0.0, "goto_speed_mps": flight.goto_mps}  # fmt: skip
 
 
 def real_log(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -96,14 +100,15 @@ def reference_from_points(pts: np.ndarray) -> Reference:
 
 
 def flight_config(cfg: Config, flight: PaperFlight, paper_dir: Path, approach: bool = False,
-                  sim: dict[str, object] | None = None) -> Config:  # fmt: skip
+                  mine: dict[str, dict[str, object]] | None = None) -> Config:  # fmt: skip
     """``cfg`` as the paper flew ``flight``: :data:`PAPER_FLIGHTS`, the jitter measured from its
-    log, with ``approach`` its scripts' take-off (:func:`paper_approach`), then the ``sim``
-    settings given (an experiment's, which win over all of these)."""
+    log, with ``approach`` its scripts' take-off (:func:`paper_approach`), then an experiment's
+    settings ``mine`` ({section: {name: value}}, which win over all of these)."""
     _, est, _ = real_log(paper_dir / flight.log)
-    settings = {**PAPER_FLIGHTS, **fit_jitter(est), **(paper_approach(flight) if approach else {}),
-                **(sim or {})}  # fmt: skip
-    return override(cfg, {"sim": settings}, f"the paper's {flight.name} flight")
+    sim = {**PAPER_FLIGHTS["sim"], **fit_jitter(est)}
+    paper = {**PAPER_FLIGHTS["paper"], **(paper_approach(flight) if approach else {})}
+    cfg = override(cfg, {"sim": sim, "paper": paper}, f"the paper's {flight.name} flight")
+    return override(cfg, mine, "the experiment") if mine else cfg
 
 
 def fly_paper_flight(fcfg: Config, flight: PaperFlight, paper_dir: Path,
@@ -114,14 +119,14 @@ def fly_paper_flight(fcfg: Config, flight: PaperFlight, paper_dir: Path,
     with tempfile.TemporaryDirectory() as tmp:
         if flight.kind == "ll":
             assert flight.source is not None
-            res = fly_lowlevel(fcfg, read_trajectory(paper_dir / flight.source), tmp, seed=seed)
+            res = fly_paper(fcfg, read_trajectory(paper_dir / flight.source), tmp, seed=seed)
         else:
             if flight.source is not None:
                 ref = read_reference(paper_dir / flight.source)
             else:  # waypoints not released: the logged references, moved to the board
                 _, _, refs = real_log(paper_dir / flight.log)
                 ref = reference_from_points(refs - refs[0])
-            res = fly_hl_baseline(fcfg, ref, tmp, seed=seed)
+            res = fly_paper(fcfg, ref, tmp, seed=seed)
         log = read_flight_log(Path(tmp) / "log.csv")
     draw = log.col("mode") == MODES.index("draw")
     spat = spatial_mean(log.cols("est_x", "est_y")[draw], log.cols("sp_x", "sp_y")[draw])
