@@ -6,8 +6,11 @@
 For each drawing and method (the paper's HL baseline, the paper's MPC with magnet dynamics streamed to
 the stock PID, and our default pipeline), Lighthouse noise on, it prints every metric as mean +- SD
 over seeds and the paper/ours ratio; then a robustness sweep of our pipeline with the real drone
-differing from the model (magnet pull and friction +-50 %, board height +-3 mm, 20 ms radio latency,
-5 % setpoint loss) while the setpoints are still learned on the nominal model. ``--online`` adds,
+differing from the model (magnet pull and friction +-50 %, mass +10 %, rotor drag x2, propeller
+thrust -10 %, the estimate 15 ms older, motors twice as slow, board height +-3 mm, 20 ms radio
+latency, 5 % setpoint loss) while the setpoints are still learned on the nominal model. The
+paper's methods fly on the firmware the paper flew (no PID reset at the hand-over), ours on the
+current one. ``--online`` adds,
 for each case, the same flight with the online MPC (:mod:`magnasketch.flight.online`) correcting
 the learned setpoints from the streamed estimate, side by side.
 """
@@ -29,16 +32,18 @@ from magnasketch.mpc.tracker import track
 from magnasketch.paper.comparison import (
     drawing_spec,
     fly_ours,
+    inking_time_s,
     method_config,
     ours_setpoints_report,
 )
-from magnasketch.paper.fly import fly_paper
+from magnasketch.paper.comparison_report import firmware
+from magnasketch.paper.fly import fly_paper, on_paper_firmware
 from magnasketch.planning.planner import plan
 
 TARGETS = "targets: spatial mean <= 2 mm, p95 <= 5 mm; temporal x, y <= 5 mm; coverage >= 98 %; stray <= 1 %"
 
 
-def metrics_row(m: dict) -> dict[str, float]:
+def metrics_row(m: dict, log_path: Path | None = None) -> dict[str, float]:
     te = m.get("temporal_error_mean_m") or {}
     ink = float(m.get("ink_length_m") or np.nan)
     return {
@@ -48,6 +53,7 @@ def metrics_row(m: dict) -> dict[str, float]:
         "sp_p95_mm": 1e3 * float(m.get("spatial_error_p95_m", np.nan)),
         "coverage_pct": 100 * float(m.get("coverage", np.nan)),
         "stray_pct": 100 * float(m.get("stray_ink_m", np.nan)) / ink if ink > 0 else np.nan,
+        "ink_s": inking_time_s(log_path) if log_path is not None else np.nan,
     }
 
 
@@ -89,15 +95,17 @@ def run_drawing(
         "paper": float((pref.pen > 0.5).sum()) * pref.dt,
         "ours": float((ref.pen > 0.5).sum()) * ref.dt,
     }
+    paper_fw = on_paper_firmware(board_cfg)  # the paper's methods on the firmware it flew
     for seed in range(seeds):
         d = tmp / f"{name}-{seed}"
         if "hl" in out:
-            res = fly_paper(board_cfg, pref, d / "hl", seed=seed, strokes=strokes)
-            out["hl"].append(metrics_row(res.metrics))
+            res = fly_paper(paper_fw, pref, d / "hl", seed=seed, strokes=strokes)
+            out["hl"].append(metrics_row(res.metrics, res.log_path))
         if "paper mpc+pid" in out:
-            res = fly_paper(board_cfg, ptraj, d / "ll", seed=seed, strokes=strokes)
-            out["paper mpc+pid"].append(metrics_row(res.metrics))
-        out["ours"].append(metrics_row(fly_ours(sp, strokes, board_cfg, d / "ours", seed)[0]))
+            res = fly_paper(paper_fw, ptraj, d / "ll", seed=seed, strokes=strokes)
+            out["paper mpc+pid"].append(metrics_row(res.metrics, res.log_path))
+        m, log_path, _ = fly_ours(sp, strokes, board_cfg, d / "ours", seed)
+        out["ours"].append(metrics_row(m, log_path))
     out["_times"] = [times]  # type: ignore[list-item]
     return out
 
@@ -115,11 +123,23 @@ def robustness(name: str, cfg, seeds: int, tmp: Path, online: bool = False) -> N
                             ("friction", "friction_mu", 0.5), ("friction", "friction_mu", 1.5)):  # fmt: skip
         truth = dataclasses.replace(m, **{field: f * getattr(m, field)})
         cases.append((f"{label} {100 * (f - 1):+.0f} %", board_cfg, {"truth": truth}))
+    for label, field, f in (("airframe mass", "airframe_mass_kg", 1.1),
+                            ("rotor drag", "rotor_drag_kg_per_rad", 2.0)):  # fmt: skip
+        truth = dataclasses.replace(m, **{field: f * getattr(m, field)})
+        cases.append((f"{label} {'x2' if f == 2.0 else f'{100 * (f - 1):+.0f} %'}", board_cfg,
+                      {"truth": truth}))  # fmt: skip
+
+    def sim_case(**kw: object):  # type: ignore[no-untyped-def]
+        return dataclasses.replace(board_cfg, sim=dataclasses.replace(sim, **kw))
+
     cases += [
+        ("thrust -10 %", sim_case(motor_thrust_poly_N=tuple(0.9 * c for c in sim.motor_thrust_poly_N)), {}),
+        ("estimate +15 ms", sim_case(estimate_delay_s=sim.estimate_delay_s + 0.015), {}),
+        ("motors x2 slower", sim_case(motor_tau_s=2 * sim.motor_tau_s), {}),
         ("board -3 mm", board_cfg, {"board_offset_m": -0.003}),
         ("board +3 mm", board_cfg, {"board_offset_m": 0.003}),
-        ("latency 20 ms", dataclasses.replace(board_cfg, sim=dataclasses.replace(sim, radio_latency_s=0.02)), {}),
-        ("loss 5 %", dataclasses.replace(board_cfg, sim=dataclasses.replace(sim, radio_loss=0.05)), {}),
+        ("latency 20 ms", sim_case(radio_latency_s=0.02), {}),
+        ("loss 5 %", sim_case(radio_loss=0.05), {}),
     ]  # fmt: skip
     print(f"\nrobustness of ours on {name} ({seeds} seeds; setpoints learned on the nominal model)")
     print(
@@ -176,7 +196,8 @@ def main() -> None:
     t0 = time.perf_counter()
     print(TARGETS)
     print(
-        "(mm and %, mean +- SD over seeds; Lighthouse noise; the paper's methods at its 10 s timing)"
+        "(mm and %, mean +- SD over seeds; Lighthouse noise; the paper's methods at its 10 s timing,"
+        " on the firmware it flew; inking s: measured in each log, first to last inked sample)"
     )
     with tempfile.TemporaryDirectory() as tmpd:
         tmp = Path(tmpd)
@@ -184,14 +205,15 @@ def main() -> None:
             res = run_drawing(name, cfg, args.seeds, tmp, methods)
             times = res.pop("_times")[0]  # type: ignore[index]
             print(
-                f"\n{name}: drawing time (pen down) paper {times['paper']:.1f} s, ours {times['ours']:.1f} s"
+                f"\n{name}: planned pen-down time paper {times['paper']:.1f} s, ours {times['ours']:.1f} s"
             )
             print(
-                f"{'method':15s} {'temporal x':>15s} {'temporal y':>15s} {'spatial mean':>15s} {'spatial p95':>15s} {'coverage %':>15s} {'stray %':>15s}"
+                f"{'method':15s} {'firmware':>8s} {'temporal x':>15s} {'temporal y':>15s} {'spatial mean':>15s} {'spatial p95':>15s} {'coverage %':>15s} {'stray %':>15s} {'inking s':>15s}"
             )
             for method, rows in res.items():
+                fw = firmware("ours" if method == "ours" else "paper")
                 print(
-                    f"{method:15s} "
+                    f"{method:15s} {fw:>8s} "
                     + " ".join(
                         fmt(rows, k)
                         for k in (
@@ -201,6 +223,7 @@ def main() -> None:
                             "sp_p95_mm",
                             "coverage_pct",
                             "stray_pct",
+                            "ink_s",
                         )
                     )
                 )

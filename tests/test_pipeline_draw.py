@@ -66,9 +66,9 @@ def test_compare_writes_the_papers_table(tmp_path: Path) -> None:
     )
     assert res.returncode == 0, res.stderr
     md = (out / "comparison.md").read_text()
-    assert "| Method | X +- SD (cm) | Y +- SD (cm) | Z +- SD (cm) |" in md
-    for method in ("hl", "mpc-magnet", "ours"):
-        assert f"| {method} |" in md
+    assert "| Method | firmware | X +- SD (cm) | Y +- SD (cm) | Z +- SD (cm) |" in md
+    for method in ("hl", "mpc-magnet", "ours"):  # the paper's methods on the firmware it flew
+        assert f"| {method} | {'2026.08' if method == 'ours' else '2024.x'} |" in md
     rows = (out / "comparison.csv").read_text().splitlines()
-    assert rows[0].startswith("drawing,method,seed") and len(rows) == 4
+    assert rows[0].startswith("drawing,method,seed,firmware") and len(rows) == 4
     assert (out / "comparison.png").stat().st_size > 1000

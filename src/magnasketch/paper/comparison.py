@@ -26,7 +26,7 @@ import numpy as np
 
 from magnasketch.config import Config, preset
 from magnasketch.errors import UserError
-from magnasketch.paper.comparison_report import summarize, write_outputs
+from magnasketch.paper.comparison_report import firmware, summarize, write_outputs
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 DRAWINGS = {
@@ -104,13 +104,14 @@ def prepare(dname: str, method: str, cfg: Config) -> Prepared:
 def fly_method(prep: Prepared, cfg: Config, run_dir: Path, seed: int,
                vehicle_kwargs: dict[str, Any] | None) -> tuple[dict[str, Any], Path, Path]:  # fmt: skip
     """Fly one seed of a prepared method: the paper's methods the paper's way (its HL baseline,
-    or its trajectory streamed to the stock PID), ours with our sequence; (metrics, log, ink)."""
+    or its trajectory streamed to the stock PID, on the firmware it flew), ours with our sequence
+    on the current firmware; (metrics, log, ink)."""
     if prep.method == "ours":
         return fly_ours(prep.flown, prep.strokes, cfg, run_dir, seed, vehicle_kwargs)
-    from magnasketch.paper.fly import fly_paper
+    from magnasketch.paper.fly import fly_paper, on_paper_firmware
 
-    res = fly_paper(cfg, prep.flown, run_dir, seed=seed, strokes=prep.strokes, controller="pid",
-                    vehicle_kwargs=vehicle_kwargs)  # fmt: skip
+    res = fly_paper(on_paper_firmware(cfg), prep.flown, run_dir, seed=seed, strokes=prep.strokes,
+                    controller="pid", vehicle_kwargs=vehicle_kwargs)  # fmt: skip
     return res.metrics, res.log_path, res.ink_path
 
 
@@ -184,18 +185,24 @@ def fly_ours(traj: Any, strokes: list[np.ndarray], cfg: Config, run_dir: Path, s
     return m, Path(run_dir) / "log.csv", Path(run_dir) / "ink.png"
 
 
-def _row(drawing: str, method: str, seed: int, m: dict[str, Any], log_path: Path) -> dict[str, Any]:
+def inking_time_s(log_path: Path) -> float:
+    """How long a flight drew (s): from the first to the last inked sample of its drawing phase
+    (NaN if it inked fewer than two)."""
     from magnasketch.flightlog import MODES, read_flight_log
 
-    te = m.get("temporal_error_mean_m") or {}
     log = read_flight_log(log_path)
     t = log.col("t")
     inking = (log.col("ink") > 0.5) & (log.col("mode") == MODES.index("draw"))
-    drawing_s = float(t[inking][-1] - t[inking][0]) if inking.sum() > 1 else math.nan
+    return float(t[inking][-1] - t[inking][0]) if inking.sum() > 1 else math.nan
+
+
+def _row(drawing: str, method: str, seed: int, m: dict[str, Any], log_path: Path) -> dict[str, Any]:
+    te = m.get("temporal_error_mean_m") or {}
     return {
         "drawing": drawing,
         "method": method,
         "seed": seed,
+        "firmware": firmware(method),
         "status": m.get("status", ""),
         "x_cm": 100 * float(te.get("x", math.nan)),
         "y_cm": 100 * float(te.get("y", math.nan)),
@@ -204,7 +211,7 @@ def _row(drawing: str, method: str, seed: int, m: dict[str, Any], log_path: Path
         "spatial_p95_mm": 1000 * float(m.get("spatial_error_p95_m", math.nan)),
         "coverage_pct": 100 * float(m.get("coverage", math.nan)),
         "stray_ink_mm": 1000 * float(m.get("stray_ink_m", math.nan)),
-        "drawing_s": drawing_s,
+        "drawing_s": inking_time_s(log_path),
     }
 
 

@@ -27,6 +27,11 @@ NUMERIC = (
 )
 
 
+def firmware(method: str) -> str:
+    """The firmware a method's row assumes (the paper's methods: the one the paper flew)."""
+    return "2026.08" if method == "ours" else "2024.x"
+
+
 def summarize(rows: list[dict[str, Any]], methods: tuple[str, ...]) -> list[dict[str, Any]]:
     """Per method: mean and SD across drawings of the per-drawing means over seeds."""
     out = []
@@ -59,12 +64,12 @@ def write_outputs(out: Path, rows, inks, drawings, methods) -> None:  # type: ig
         "Mean absolute temporal error (estimate - commanded position at each setpoint), cm, mean +- SD",
         "across drawings, as in the paper's table:",
         "",
-        "| Method | X +- SD (cm) | Y +- SD (cm) | Z +- SD (cm) |",
-        "|---|---|---|---|",
+        "| Method | firmware | X +- SD (cm) | Y +- SD (cm) | Z +- SD (cm) |",
+        "|---|---|---|---|---|",
     ]
     for s in summ:
         lines.append(
-            f"| {s['method']} | "
+            f"| {s['method']} | {firmware(s['method'])} | "
             + " | ".join(f"{s[k]:.2f} +- {s[k + '_sd']:.2f}" for k in ("x_cm", "y_cm", "z_cm"))
             + " |"
         )
@@ -72,7 +77,7 @@ def write_outputs(out: Path, rows, inks, drawings, methods) -> None:  # type: ig
         "",
         "Spatial metrics (ink against the intended strokes):",
         "",
-        "| Method | mean (mm) | p95 (mm) | coverage (%) | stray ink (mm) | drawing time (s) |",
+        "| Method | mean (mm) | p95 (mm) | coverage (%) | stray ink (mm) | inking time, flown (s) |",
         "|---|---|---|---|---|---|",
     ]
     for s in summ:
@@ -90,6 +95,9 @@ def write_outputs(out: Path, rows, inks, drawings, methods) -> None:  # type: ig
             )
             + " |"
         )
+    lines += ["", "The paper's methods fly on the firmware the paper flew (no PID reset when the setpoint",
+              "mode changes); ours on the current firmware (2026.08). The inking time is measured in",
+              "each flight's log, from the first to the last inked sample."]  # fmt: skip
     atomic_write_text(out / "comparison.md", "\n".join(lines) + "\n")
     atomic_write_text(out / "comparison.json", json.dumps(summ, indent=1))
     _ink_figure(out / "comparison.png", inks, drawings, methods)

@@ -17,14 +17,14 @@ import numpy as np
 
 from magnasketch.config import Config, override
 from magnasketch.flightlog import MODES, read_flight_log
-from magnasketch.paper.fly import fly_paper
+from magnasketch.paper.fly import PAPER_FIRMWARE, fly_paper
 from magnasketch.reference import Reference, read_reference
 from magnasketch.sim.noisefit import fit_jitter
 from magnasketch.trajectory import read_trajectory
 
 PAPER_FLIGHTS: dict[str, dict[str, object]] = {
     "sim": {
-        "pid_reset_on_mode_change": False,  # firmware 2024.x: no PID reset at the HL -> LL handover
+        **PAPER_FIRMWARE,
         "board_calibration": "origin",  # its x/y/z offsets, "measured before run" at the origin
     },
     "paper": {

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from magnasketch.config import Config
+from magnasketch.config import Config, override
 from magnasketch.fileio import atomic_write_text
 from magnasketch.flight.paper_profile import paper_duration
 from magnasketch.flight.run import json_default
@@ -28,6 +28,17 @@ from magnasketch.trajectory import Trajectory
 
 Progress = Callable[[float, float], None]
 INK_MARGIN_M = 0.03
+PAPER_FIRMWARE: dict[str, object] = {
+    "pid_reset_on_mode_change": False,  # firmware 2024.x: no PID reset at the HL -> LL handover
+}
+"""``sim`` settings of the firmware the paper flew (Dec 2024, firmware <= 2024.10) where it differs
+from the simulator's default (2026.08)."""
+FIRMWARE_LABELS = {"paper": "firmware 2024.x (as the paper flew)", "ours": "firmware 2026.08"}
+
+
+def on_paper_firmware(cfg: Config) -> Config:
+    """``cfg`` with the virtual drone running the firmware the paper flew (:data:`PAPER_FIRMWARE`)."""
+    return override(cfg, {"sim": PAPER_FIRMWARE}, "the paper's firmware")
 
 
 @dataclass
