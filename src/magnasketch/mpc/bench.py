@@ -222,10 +222,11 @@ def run_benchmark(
     def ours(dx0, rr, cc, uu):  # type: ignore[no-untyped-def]
         return mpc.solve(dx0, rr, cc, ur=uu)[0]
 
-    record("ours: condensed + exact active set (per QP)", ours, range(T), False)
+    record("ours, hover linearisation: condensed + exact active set, per QP", ours, range(T),
+           False)  # fmt: skip
     results.append(
         MethodResult(
-            "ours: whole optimize incl. build + nonlinear rollout",
+            "ours, hover linearisation: whole optimize incl. build + rollout",
             T,
             summary.solve_median_s,
             summary.solve_p99_s,
@@ -234,12 +235,12 @@ def run_benchmark(
             results[-1].max_du_error,
         )
     )
-    results.append(
-        MethodResult("ours, linearised along the reference (default)", T,
-                     ltv_summary.solve_median_s, ltv_summary.solve_p99_s, ltv_total, False,
-                     float("nan"))
-    )  # fmt: skip
-    return results
+    # what `optimize` runs by default first: its QPs are its own (linearised along the reference),
+    # so its exactness is the solver's KKT check, not a comparison with the hover QPs
+    default = MethodResult("ours, default: linearised along the reference, whole optimize", T,
+                           ltv_summary.solve_median_s, ltv_summary.solve_p99_s, ltv_total, False,
+                           float("nan"))  # fmt: skip
+    return [*results[:3], default, *results[3:]]
 
 
 def format_results(results: list[MethodResult], horizon: int, steps: int) -> str:
@@ -247,12 +248,12 @@ def format_results(results: list[MethodResult], horizon: int, steps: int) -> str
     paper = results[0].trajectory_s
     lines = [
         f"horizon N = {horizon}, {steps} steps",
-        f"{'method':54s} {'median ms':>10s} {'p99 ms':>9s} {'trajectory s':>13s} {'speed-up':>9s} {'max |du - exact|':>17s}",
+        f"{'method':62s} {'median ms':>10s} {'p99 ms':>9s} {'trajectory s':>13s} {'speed-up':>9s} {'max |du - exact|':>17s}",
     ]
     for r in results:
         est = " est" if r.estimated else "    "
         lines.append(
-            f"{r.name:54s} {r.median_s * 1e3:10.3f} {r.p99_s * 1e3:9.3f} {r.trajectory_s:9.3f}{est} {paper / r.trajectory_s:8.0f}x {r.max_du_error:17.2e}"
+            f"{r.name:62s} {r.median_s * 1e3:10.3f} {r.p99_s * 1e3:9.3f} {r.trajectory_s:9.3f}{est} {paper / r.trajectory_s:8.0f}x {r.max_du_error:17.2e}"
         )
     if results[0].not_optimal:
         lines.append(
