@@ -14,7 +14,8 @@ from magnasketch.model import params as P
 from magnasketch.model.dynamics import contact_batch
 from magnasketch.mpc.boxqp import OPTIMAL
 from magnasketch.mpc.ltv import _condensed, ltv_step, reference_model
-from magnasketch.mpc.tracker import build_mpc, reference_inputs, reference_states, track
+from magnasketch.mpc.reference import reference_inputs, reference_states
+from magnasketch.mpc.tracker import build_mpc, track
 from magnasketch.planning.planner import plan
 
 
