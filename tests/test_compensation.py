@@ -2,21 +2,29 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pytest
 
 from magnasketch.compensation import (
     deconvolve,
     end_taper,
     fit_fir,
+    flight_setpoints,
     ink_weight,
     lag_steps,
     precompensate,
 )
-from magnasketch.config import load_config
+from magnasketch.config import Config, load_config
 from magnasketch.drawing import Drawing
 from magnasketch.filters import moving_average as smooth
 from magnasketch.mpc.tracker import track
 from magnasketch.planning.planner import plan
+
+
+def with_controller(cfg: Config, controller: str) -> Config:
+    return dataclasses.replace(cfg, flight=dataclasses.replace(cfg.flight, controller=controller))
 
 
 def test_fir_fit_and_deconvolution_invert_a_known_lag() -> None:
@@ -40,8 +48,9 @@ def test_learned_setpoints_cut_the_pid_lag_on_a_short_stroke() -> None:
     ref = plan(d, cfg).reference
     traj, _ = track(ref, cfg)
     setpoints, report = precompensate(
-        traj, cfg, controller="pid", iterations=4, weight=ref.pen > 0.5
+        traj, with_controller(cfg, "pid"), iterations=4, weight=ref.pen > 0.5
     )
+    assert report.controller == "pid"
     assert report.errors_m[0] > 0.005  # the plain PID path lags by many millimetres
     assert min(report.errors_m) < 0.2 * report.errors_m[0]
     assert np.array_equal(setpoints.x, traj.x)  # the intended trajectory is kept
@@ -67,7 +76,7 @@ def test_end_taper_ramps_within_the_holds_and_fft_padding_keeps_the_end_out_of_t
     assert np.abs(ds[:100]).max() < 1e-6  # nothing wraps around into the start
 
 
-def test_learning_on_the_stylus_tip_draws_closer_than_learning_on_the_body(tmp_path) -> None:  # noqa: ANN001
+def test_learning_on_the_stylus_tip_draws_closer_than_learning_on_the_body() -> None:
     """A zig-zag (sharp turns): the optimiser's tip is off the path where it decelerates, and
     learning on the body only reproduces that; learning on the simulated tip takes it out."""
     from scipy.spatial import cKDTree
@@ -75,7 +84,7 @@ def test_learning_on_the_stylus_tip_draws_closer_than_learning_on_the_body(tmp_p
     from magnasketch.compensation import fly_in_sim
     from magnasketch.results.metrics import densify
 
-    cfg = load_config()
+    cfg = with_controller(load_config(), "mellinger")
     zig = np.array([[-0.06, -0.02], [-0.03, 0.02], [0.0, -0.02], [0.03, 0.02], [0.06, -0.02]])
     d = Drawing(strokes=(zig,))
     ref = plan(d, cfg).reference
@@ -84,8 +93,8 @@ def test_learning_on_the_stylus_tip_draws_closer_than_learning_on_the_body(tmp_p
     path = cKDTree(densify(zig)[0])
     err = {}
     for name, ink in (("body", None), ("tip", ref.pos)):
-        sp, _ = precompensate(traj, cfg, controller="mellinger", iterations=4, weight=pen, ink=ink)
-        _, tip = fly_in_sim(sp, cfg, "mellinger", tmp_path)
+        sp, _ = precompensate(traj, cfg, iterations=4, weight=pen, ink=ink)
+        _, tip = fly_in_sim(sp, cfg)
         err[name] = path.query(tip[pen])[0]
     assert np.percentile(err["tip"], 95) < 0.7 * np.percentile(err["body"], 95)
     assert err["tip"].mean() < err["body"].mean()
@@ -102,3 +111,22 @@ def test_ink_weight_covers_the_smoothed_stroke_end_still_on_the_board() -> None:
     last = np.flatnonzero(pen)[-1]
     moving = np.linalg.norm(ref.vel[last + 1 :, :2], axis=1) > 1e-6
     assert moving[: int(tail.sum())].any()  # the smoothed stroke still moves after the pen flag
+
+
+def test_flight_setpoints_follow_the_flight_settings() -> None:
+    cfg = load_config()
+    d = Drawing(strokes=(np.array([[-0.02, 0.0], [0.02, 0.0]]),))
+    ref = plan(d, cfg).reference
+    traj, _ = track(ref, cfg)
+    plain = dataclasses.replace(cfg, flight=dataclasses.replace(cfg.flight, setpoints="trajectory"))
+    sp, report = flight_setpoints(traj, ref, plain)
+    assert sp is traj and report is None  # sent as optimised, nothing learned
+    pid = dataclasses.replace(
+        cfg, flight=dataclasses.replace(cfg.flight, controller="pid", compensation_iterations=1)
+    )
+    calls: list[tuple[int, int]] = []
+    sp, report = flight_setpoints(traj, ref, pid, progress=lambda d, t: calls.append((d, t)))
+    assert report is not None and report.controller == "pid" and len(report.errors_m) == 2
+    assert calls == [(1, 2), (2, 2)] and sp.command is not None
+    with pytest.raises(ValueError, match="cfg.flight.controller"):
+        precompensate(traj, pid, controller="mellinger")

@@ -25,6 +25,9 @@ import numpy as np
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.filters import moving_average
+from magnasketch.flight.simbackend import SimBackend
+from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES
+from magnasketch.reference import Reference
 from magnasketch.trajectory import Trajectory
 
 
@@ -53,7 +56,7 @@ CONTACT_Z_M = 0.0005
 """A drone within this of the board surface (z) counts as touching it."""
 
 
-def ink_weight(ref) -> np.ndarray:  # type: ignore[no-untyped-def]
+def ink_weight(ref: Reference) -> np.ndarray:
     """Samples (N,) whose stylus error the learning counts: pen down, and wherever the reference
     keeps the stylus on the board (z <= 0). The planner's smoothing spreads a stroke's last
     deceleration past the pen flag into the lift, so the tip is still drawing there; weighted by
@@ -72,28 +75,43 @@ def lag_steps(target: np.ndarray, actual: np.ndarray, max_lag: int = 150) -> int
     return best
 
 
-def fly_in_sim(
-    traj: Trajectory, cfg: Config, controller: str, folder: Path
-) -> tuple[np.ndarray, np.ndarray]:
+class _DrawRows(SimBackend):
+    """The simulator backend, keeping the true body position and stylus tip (board frame, m) of
+    every tick the flight sequence logs in the draw phase: ``rows`` (n, 5) x, y, z, tip x, tip y."""
+
+    COLUMNS = [FLIGHTLOG_HEADER.index(c) for c in ("true_x", "true_y", "true_z", "tip_x", "tip_y")]
+
+    def __init__(self, backend: SimBackend) -> None:
+        super().__init__(backend.vehicle, backend.board)
+        self.rows: list[list[float]] = []
+
+    def log_row(self, mode: int, t_s: float, sp_pos, sp_vel, tel) -> list[float]:  # noqa: ANN001
+        """The simulator's row, kept if ``mode`` is the draw phase."""
+        row = super().log_row(mode, t_s, sp_pos, sp_vel, tel)
+        if mode == MODES.index("draw"):
+            # at the log file's precision (FlightLogWriter's 7 significant digits), as the learning
+            # saw them when it read the log back: the learned setpoints stay as they were
+            self.rows.append([float(f"{row[i]:.7g}") for i in self.COLUMNS])
+        return row
+
+
+def fly_in_sim(traj: Trajectory, cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     """True positions (N, 3) of the simulated drone and of its stylus tip (N, 2, board xy) at each
-    streamed setpoint: the same flight sequence a real flight uses, on the built-in simulator
-    without sensor noise."""
+    streamed setpoint: the same flight sequence a real flight uses, with ``cfg.flight.controller``,
+    on the built-in simulator without sensor noise."""
     from magnasketch.board import BoardPose
     from magnasketch.flight.run import make_backend
     from magnasketch.flight.sequence import FlightSequence
-    from magnasketch.flightlog import MODES, read_flight_log
 
-    quiet = dataclasses.replace(
-        cfg,
-        sim=dataclasses.replace(cfg.sim, noise="none"),
-        flight=dataclasses.replace(cfg.flight, controller=controller),
-    )
+    quiet = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, noise="none"))
     start = (float(traj.pos[0, 0]), float(traj.pos[0, 1]))
-    backend = make_backend("sim://", quiet, BoardPose(), seed=0, start_xy=start)
-    FlightSequence(backend, traj, quiet, folder / "log.csv", controller=controller).run()
-    log = read_flight_log(folder / "log.csv")
-    draw = log.col("mode") == MODES.index("draw")
-    y = log.cols("true_x", "true_y", "true_z", "tip_x", "tip_y")[draw]
+    sim = make_backend("sim://", quiet, BoardPose(), seed=0, start_xy=start)
+    assert isinstance(sim, SimBackend)
+    backend = _DrawRows(sim)
+    with tempfile.TemporaryDirectory(prefix="magnasketch-ilc-") as tmp:
+        # the sequence needs a log file; the rows it logs are taken from the backend instead
+        FlightSequence(backend, traj, quiet, Path(tmp) / "log.csv").run()
+    y = np.array(backend.rows, float).reshape(-1, 5)
     if len(y) < len(traj):  # the run ended early: pad with the last position
         last = y[-1:] if len(y) else np.c_[traj.pos[:1], traj.pos[:1, 0:2]]
         y = np.vstack([y, np.repeat(last, len(traj) - len(y), axis=0)])
@@ -160,7 +178,6 @@ def precompensate(
     traj: Trajectory,
     cfg: Config,
     *,
-    controller: str = "pid",
     iterations: int = 5,
     gain: float = 0.8,
     taps: int = 15,
@@ -170,8 +187,10 @@ def precompensate(
     ink: np.ndarray | None = None,
     max_z_offset_m: float = 0.02,
     progress: Callable[[int, int], None] | None = None,
+    controller: str | None = None,
 ) -> tuple[Trajectory, CompensationReport]:
-    """``traj`` with compensated position setpoints (``Trajectory.command``); see the module doc.
+    """``traj`` with position setpoints (``Trajectory.command``) compensated for the onboard
+    controller ``cfg.flight.controller``; see the module doc.
 
     Iteration 0 moves each setpoint by the smoothed error a lead (half the measured lag) later;
     from the change this makes, the closed loop's impulse response is identified (FIR, least
@@ -179,8 +198,15 @@ def precompensate(
     iteration is kept. ``weight`` (N,) marks the samples whose error counts (e.g. pen down).
     ``ink`` (N, 3): where the stylus should draw (the reference); where ``weight`` is set, the
     error is then the stylus tip's from it rather than the body's from the trajectory, so what the
-    optimiser's model got wrong about the tilt and the arm is learned too.
+    optimiser's model got wrong about the tilt and the arm is learned too. ``controller``: only
+    ``None`` or ``cfg.flight.controller`` (the keyword's former callers); to learn for another
+    controller, pass a ``cfg`` with it (``dataclasses.replace``).
     """
+    if controller not in (None, cfg.flight.controller):
+        raise ValueError(
+            f"precompensate learns for cfg.flight.controller ({cfg.flight.controller!r}), not "
+            f"{controller!r}: pass a cfg with flight.controller = {controller!r}"
+        )
     setpoints = traj.pos.copy()
     errors: list[float] = []
     lead = 0
@@ -192,49 +218,68 @@ def precompensate(
     z_floor = traj.pos[:, 2] - max_z_offset_m
     taper = end_taper(traj.pos)
     best_body, g_xy = traj.pos.copy(), None
-    with tempfile.TemporaryDirectory(prefix="magnasketch-ilc-") as tmp:
-        for it in range(iterations + 1):
-            try:
-                y, tip = fly_in_sim(with_positions(traj, setpoints), cfg, controller, Path(tmp))
-            except UserError:  # the corrected setpoints left the flight volume: keep the best
-                break
-            body = y
-            if ink is not None:  # drawing: the tip, shifted by the planned body-tip offset
-                y = y.copy()
-                y[w, 0:2] = tip[w] + traj.pos[w, 0:2] - ink[w, 0:2]
-            e = traj.pos - y
-            # in z only what differs from the plan counts: pressed onto the board as planned is fine
-            both_down = (traj.pos[:, 2] <= 0.0) & (y[:, 2] <= CONTACT_Z_M)
-            e[both_down, 2] = 0.0
-            err = float(np.linalg.norm(e[w, 0:2], axis=1).mean()) if w.any() else 0.0
-            score = err + float(np.abs(e[:, 2]).mean())
-            errors.append(err)
-            if score < best_err:
-                best, best_err, best_body = setpoints.copy(), score, body
-            if progress is not None:
-                progress(it + 1, iterations + 1)
-            if it == iterations or (len(errors) > 2 and err > errors[-2] > errors[-3]):
-                break
-            if it == 0:
-                lead = max(1, lag_steps(traj.pos[:, 0:2], y[:, 0:2]) // 2)
-                ahead = np.vstack([e[lead:], np.repeat(e[-1:], lead, axis=0)])
-                step = gain * moving_average(ahead, taps)
-            else:  # identify the closed loop from every change so far, then invert it
-                pairs_s.append(setpoints - prev_s)
-                pairs_y.append(y - prev_y)
-                ds, dy = np.hstack(pairs_s), np.hstack(pairs_y)  # each column one signal
-                xy = np.r_[[c for c in range(ds.shape[1]) if c % 3 != 2]]
-                g_xy = fit_fir(ds[:, xy], dy[:, xy], fir_taps)
-                g_z = fit_fir(ds[:, 2::3], dy[:, 2::3], fir_taps)
-                step = np.column_stack(
-                    [
-                        deconvolve(e[:, 0:2], g_xy, regularisation),
-                        deconvolve(e[:, 2:3], g_z, regularisation),
-                    ]
-                )
-                step = moving_average(step, 5)
-            prev_s, prev_y = setpoints.copy(), y.copy()
-            setpoints += taper[:, None] * step
-            setpoints[:, 2] = np.clip(setpoints[:, 2], z_floor, traj.pos[:, 2] + max_z_offset_m)
-    report = CompensationReport(errors, lead, controller, best_body, g_xy)
+    for it in range(iterations + 1):
+        try:
+            y, tip = fly_in_sim(with_positions(traj, setpoints), cfg)
+        except UserError:  # the corrected setpoints left the flight volume: keep the best
+            break
+        body = y
+        if ink is not None:  # drawing: the tip, shifted by the planned body-tip offset
+            y = y.copy()
+            y[w, 0:2] = tip[w] + traj.pos[w, 0:2] - ink[w, 0:2]
+        e = traj.pos - y
+        # in z only what differs from the plan counts: pressed onto the board as planned is fine
+        both_down = (traj.pos[:, 2] <= 0.0) & (y[:, 2] <= CONTACT_Z_M)
+        e[both_down, 2] = 0.0
+        err = float(np.linalg.norm(e[w, 0:2], axis=1).mean()) if w.any() else 0.0
+        score = err + float(np.abs(e[:, 2]).mean())
+        errors.append(err)
+        if score < best_err:
+            best, best_err, best_body = setpoints.copy(), score, body
+        if progress is not None:
+            progress(it + 1, iterations + 1)
+        if it == iterations or (len(errors) > 2 and err > errors[-2] > errors[-3]):
+            break
+        if it == 0:
+            lead = max(1, lag_steps(traj.pos[:, 0:2], y[:, 0:2]) // 2)
+            ahead = np.vstack([e[lead:], np.repeat(e[-1:], lead, axis=0)])
+            step = gain * moving_average(ahead, taps)
+        else:  # identify the closed loop from every change so far, then invert it
+            pairs_s.append(setpoints - prev_s)
+            pairs_y.append(y - prev_y)
+            ds, dy = np.hstack(pairs_s), np.hstack(pairs_y)  # each column one signal
+            xy = np.r_[[c for c in range(ds.shape[1]) if c % 3 != 2]]
+            g_xy = fit_fir(ds[:, xy], dy[:, xy], fir_taps)
+            g_z = fit_fir(ds[:, 2::3], dy[:, 2::3], fir_taps)
+            step = np.column_stack(
+                [
+                    deconvolve(e[:, 0:2], g_xy, regularisation),
+                    deconvolve(e[:, 2:3], g_z, regularisation),
+                ]
+            )
+            step = moving_average(step, 5)
+        prev_s, prev_y = setpoints.copy(), y.copy()
+        setpoints += taper[:, None] * step
+        setpoints[:, 2] = np.clip(setpoints[:, 2], z_floor, traj.pos[:, 2] + max_z_offset_m)
+    report = CompensationReport(errors, lead, cfg.flight.controller, best_body, g_xy)
     return with_positions(traj, best), report
+
+
+def flight_setpoints(
+    traj: Trajectory,
+    ref: Reference,
+    cfg: Config,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[Trajectory, CompensationReport | None]:
+    """The setpoints to fly for the optimised ``traj`` of reference ``ref``, as ``cfg.flight``
+    says: learned for its controller when ``setpoints`` is 'compensated' (with its
+    ``compensation_iterations``, counting the reference's ink samples, on the stylus tip if
+    ``learn_tip``), with the learning's report; else ``traj`` itself and None.
+    ``progress(done, total)``: after each simulated flight."""
+    fc = cfg.flight
+    if fc.setpoints != "compensated":
+        return traj, None
+    return precompensate(
+        traj, cfg, iterations=fc.compensation_iterations, weight=ink_weight(ref),
+        ink=ref.pos if fc.learn_tip else None, progress=progress,
+    )  # fmt: skip
