@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from magnasketch.compensation import flight_setpoints
 from magnasketch.config import load_config, preset
 from magnasketch.drawing import load_drawing
 from magnasketch.flight.online import OnlineCorrection
@@ -34,7 +35,6 @@ from magnasketch.paper.comparison import (
     fly_ours,
     inking_time_s,
     method_config,
-    ours_setpoints_report,
 )
 from magnasketch.paper.comparison_report import firmware
 from magnasketch.paper.fly import fly_paper, on_paper_firmware
@@ -74,7 +74,7 @@ def ours_prepared(name: str, cfg):  # type: ignore[no-untyped-def]
         drawing = load_drawing(drawing_spec(name), board_cfg)
         ref = plan(drawing, board_cfg).reference
         traj, _ = track(ref, board_cfg)
-        _OURS[key] = (board_cfg, drawing, ref, *ours_setpoints_report(traj, ref, board_cfg))
+        _OURS[key] = (board_cfg, drawing, ref, *flight_setpoints(traj, ref, board_cfg))
     return _OURS[key]
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import pytest
 
 from magnasketch.compensation import (
     deconvolve,
@@ -128,5 +127,3 @@ def test_flight_setpoints_follow_the_flight_settings() -> None:
     sp, report = flight_setpoints(traj, ref, pid, progress=lambda d, t: calls.append((d, t)))
     assert report is not None and report.controller == "pid" and len(report.errors_m) == 2
     assert calls == [(1, 2), (2, 2)] and sp.command is not None
-    with pytest.raises(ValueError, match="cfg.flight.controller"):
-        precompensate(traj, pid, controller="mellinger")

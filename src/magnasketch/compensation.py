@@ -187,7 +187,6 @@ def precompensate(
     ink: np.ndarray | None = None,
     max_z_offset_m: float = 0.02,
     progress: Callable[[int, int], None] | None = None,
-    controller: str | None = None,
 ) -> tuple[Trajectory, CompensationReport]:
     """``traj`` with position setpoints (``Trajectory.command``) compensated for the onboard
     controller ``cfg.flight.controller``; see the module doc.
@@ -198,15 +197,9 @@ def precompensate(
     iteration is kept. ``weight`` (N,) marks the samples whose error counts (e.g. pen down).
     ``ink`` (N, 3): where the stylus should draw (the reference); where ``weight`` is set, the
     error is then the stylus tip's from it rather than the body's from the trajectory, so what the
-    optimiser's model got wrong about the tilt and the arm is learned too. ``controller``: only
-    ``None`` or ``cfg.flight.controller`` (the keyword's former callers); to learn for another
+    optimiser's model got wrong about the tilt and the arm is learned too. To learn for another
     controller, pass a ``cfg`` with it (``dataclasses.replace``).
     """
-    if controller not in (None, cfg.flight.controller):
-        raise ValueError(
-            f"precompensate learns for cfg.flight.controller ({cfg.flight.controller!r}), not "
-            f"{controller!r}: pass a cfg with flight.controller = {controller!r}"
-        )
     setpoints = traj.pos.copy()
     errors: list[float] = []
     lead = 0

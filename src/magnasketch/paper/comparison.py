@@ -87,6 +87,7 @@ def method_config(method: str, cfg: Config, dname: str, pen_down_m: float) -> Co
 def prepare(dname: str, method: str, cfg: Config) -> Prepared:
     """Load, plan and optimise ``dname`` for ``method`` on the paper's board (so its shapes keep
     their size, for every method alike)."""
+    from magnasketch.compensation import flight_setpoints
     from magnasketch.drawing import load_drawing
     from magnasketch.mpc.tracker import track
     from magnasketch.planning.planner import plan
@@ -97,7 +98,7 @@ def prepare(dname: str, method: str, cfg: Config) -> Prepared:
     if method == "hl":
         return Prepared(dname, method, list(drawing.strokes), ref)
     traj, _ = track(ref, mcfg)
-    flown = ours_setpoints(traj, ref, cfg) if method == "ours" else traj
+    flown = flight_setpoints(traj, ref, cfg)[0] if method == "ours" else traj
     return Prepared(dname, method, list(drawing.strokes), flown)
 
 
@@ -151,23 +152,6 @@ def run_compare(
     write_outputs(out, rows, inks, drawings, methods)
     say(f"wrote {out / 'comparison.md'}, {out / 'comparison.csv'}, {out / 'comparison.png'}")
     return rows
-
-
-def ours_setpoints(traj: Any, ref: Any, cfg: Config) -> Any:
-    """Our default setpoints for ``traj``: compensated for the onboard controller if configured."""
-    return ours_setpoints_report(traj, ref, cfg)[0]
-
-
-def ours_setpoints_report(traj: Any, ref: Any, cfg: Config) -> tuple[Any, Any]:
-    """(setpoints, the learning's CompensationReport or None when not compensated)."""
-    if cfg.flight.setpoints != "compensated":
-        return traj, None
-    from magnasketch.compensation import ink_weight, precompensate
-
-    sp, report = precompensate(traj, cfg, controller=cfg.flight.controller,
-                          iterations=cfg.flight.compensation_iterations, weight=ink_weight(ref),
-                          ink=ref.pos if cfg.flight.learn_tip else None)  # fmt: skip
-    return sp, report
 
 
 def fly_ours(traj: Any, strokes: list[np.ndarray], cfg: Config, run_dir: Path, seed: int,
