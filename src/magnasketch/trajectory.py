@@ -26,6 +26,15 @@ TRAJECTORY_HEADER = [
 COMMAND_COLUMNS = ["cmd_x", "cmd_y", "cmd_z"]
 
 
+def _state_columns(lo: int, hi: int, doc: str) -> property:
+    """A read-only property: the columns ``lo:hi`` of the state ``x`` (a view, not a copy)."""
+
+    def get(traj: Trajectory) -> np.ndarray:
+        return traj.x[:, lo:hi]
+
+    return property(get, doc=doc)
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """t: (N,) s; x: (N, 13) states [r, q, v, w]; acc: (N, 3) m/s^2; u: (N, 4) motor commands."""
@@ -36,30 +45,15 @@ class Trajectory:
     u: np.ndarray
     command: np.ndarray | None = None
 
+    pos = _state_columns(0, 3, "(N, 3) position (m).")
+    quat = _state_columns(3, 7, "(N, 4) quaternion, scalar first.")
+    vel = _state_columns(7, 10, "(N, 3) world-frame velocity (m/s).")
+    rates = _state_columns(10, 13, "(N, 3) body rates (rad/s).")
+
     @property
     def command_pos(self) -> np.ndarray:
         """(N, 3) position setpoints to send: the compensated ``command`` if any, else ``pos``."""
-        return self.x[:, 0:3] if self.command is None else self.command
-
-    @property
-    def pos(self) -> np.ndarray:
-        """(N, 3) position (m)."""
-        return self.x[:, 0:3]
-
-    @property
-    def quat(self) -> np.ndarray:
-        """(N, 4) quaternion, scalar first."""
-        return self.x[:, 3:7]
-
-    @property
-    def vel(self) -> np.ndarray:
-        """(N, 3) world-frame velocity (m/s)."""
-        return self.x[:, 7:10]
-
-    @property
-    def rates(self) -> np.ndarray:
-        """(N, 3) body rates (rad/s)."""
-        return self.x[:, 10:13]
+        return self.pos if self.command is None else self.command
 
     @property
     def dt(self) -> float:

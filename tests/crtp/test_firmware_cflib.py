@@ -130,7 +130,7 @@ def test_parameter_table_types_persistence_and_the_controller(serve) -> None:  #
         state = _call(p.persistent_get_state, "ctrlMel.mass")
         assert not state.is_stored and state.default_value == pytest.approx(0.029)
         p.set_value("ctrlMel.mass", 0.0339)
-        assert srv.wait_for(lambda: v.mel_g[MASS] == pytest.approx(0.0339), 1.0)
+        assert srv.wait_for(lambda: v.mel_gains[MASS] == pytest.approx(0.0339), 1.0)
         assert _call(p.persistent_store, "ctrlMel.mass") is True
         state = _call(p.persistent_get_state, "ctrlMel.mass")
         assert state.is_stored and state.stored_value == pytest.approx(0.0339)

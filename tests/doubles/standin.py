@@ -1,11 +1,15 @@
 """TEST DOUBLE: a kinematic stand-in for ``magnasketch.sim.vehicle.VirtualCrazyflie``.
 
-Same methods, much simpler inside: a critically damped point mass tracking the commanded position
-(velocity and acceleration fed forward), a high-level planner moving along min-jerk segments, the
-firmware's priority rules between low-level and high-level setpoints (as strict as the real one: a
-high-level commander without a plan cuts the motors), the setpoint watchdog, Kalman variances that
-settle after a reset, a Lighthouse deck with both base stations in view, a sagging battery and an ink trace. The floor is the board surface (z = 0,
-board frame): the drone takes off from and lands on the board. It exists so the flight sequence, the
+The same interface (:class:`magnasketch.firmware.interface.Vehicle`), much simpler inside: a
+critically damped point mass tracking the commanded position (velocity and acceleration fed
+forward), a high-level planner moving along min-jerk segments, the firmware's priority rules
+between low-level and high-level setpoints (as strict as the real one: a high-level commander
+without a plan cuts the motors), the setpoint watchdog, Kalman variances that settle after a
+reset, a Lighthouse deck with both base stations in view, a sagging battery, an ink trace and the
+firmware's parameter table. It needs no arming: the supervisor bits say "armed, can fly" (with
+"flying" while airborne, "high-level commander active" while it has a plan), an emergency stop cuts
+the motors, a reboot only resets the parameters. The floor is the board surface (z = 0, board
+frame): the drone takes off from and lands on the board. It exists so the flight sequence, the
 CRTP server and the cflib backend can be tested fast and deterministically; it is no physics model.
 """
 
@@ -16,10 +20,22 @@ from pathlib import Path
 
 import numpy as np
 
+from magnasketch.config import Config
+from magnasketch.firmware.params import ParamTable, default_values
+from magnasketch.firmware.supervisor import (
+    AUTO_ARM,
+    CAN_BE_ARMED,
+    CAN_FLY,
+    HL_ACTIVE,
+    IS_ARMED,
+    IS_FLYING,
+)
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES
 
 _WATCHDOG_LEVEL_S = 0.5
 _WATCHDOG_STOP_S = 2.0
+_AIRBORNE_M = 0.003  # above the board: "flying" in the supervisor bits
+_READY = CAN_BE_ARMED | IS_ARMED | AUTO_ARM | CAN_FLY
 
 
 class _Segment:
@@ -41,7 +57,7 @@ class KinematicStandIn:
 
     def __init__(
         self,
-        cfg: object | None = None,
+        cfg: Config,
         *,
         seed: int = 0,
         controller: str = "pid",
@@ -53,9 +69,9 @@ class KinematicStandIn:
         drain_Vps: float = 0.002,
         bandwidth_hz: float = 3.0,
     ) -> None:
-        board = getattr(cfg, "board", None)
-        self._board_wh = (board.width_m, board.height_m) if board else (0.4, 0.3)
-        self._px_m = float(getattr(getattr(cfg, "sim", None), "ink_resolution_m", 0.0005))
+        self.cfg = cfg
+        self._board_wh = (cfg.board.width_m, cfg.board.height_m)
+        self._px_m = cfg.sim.ink_resolution_m
         self.t = 0.0
         self.pos = np.array([start_xy[0], start_xy[1], 0.0])
         self.vel = np.zeros(3)
@@ -66,13 +82,9 @@ class KinematicStandIn:
         self._rng = np.random.default_rng(seed)
         self._noise = 0.0007 if noise == "lighthouse" else 0.0
         self._w = 2 * math.pi * bandwidth_hz
-        self._params: dict[str, float] = {
-            "stabilizer.controller": 2.0 if controller == "mellinger" else 1.0,
-            "commander.enHighLevel": 1.0,
-            "kalman.resetEstimation": 0.0,
-            "posCtlPid.thrustBase": 36000.0,
-            "ctrlMel.mass": 0.029,
-        }
+        self.param_table = ParamTable(
+            default_values(cfg.sim, 2 if controller == "mellinger" else 1)
+        )
         self._reset_t = -1e9
         self._vbat0, self._drain, self._flown_s = vbat0_V, drain_Vps, 0.0
         # setpoint state
@@ -112,13 +124,15 @@ class KinematicStandIn:
         if self._prio == "ll":
             self._ll_valid_until = self.t + remain_valid_ms / 1000.0
 
-    def hl_takeoff(self, height_m: float, duration_s: float) -> None:
-        """Vertical take-off to the absolute height ``height_m``."""
+    def hl_takeoff(self, height_m: float, duration_s: float, yaw_rad: float | None = 0.0) -> int:
+        """Vertical take-off to the absolute height ``height_m`` (the yaw stays 0)."""
         self._plan(np.array([self.pos[0], self.pos[1], height_m]), duration_s, "takeoff")
+        return 0
 
-    def hl_land(self, height_m: float, duration_s: float, yaw_rad: float | None = 0.0) -> None:
+    def hl_land(self, height_m: float, duration_s: float, yaw_rad: float | None = 0.0) -> int:
         """Vertical landing to the absolute height ``height_m``; motors stop at the end."""
         self._plan(np.array([self.pos[0], self.pos[1], height_m]), duration_s, "land")
+        return 0
 
     def hl_go_to(
         self,
@@ -128,16 +142,22 @@ class KinematicStandIn:
         yaw_rad: float,
         duration_s: float,
         relative: bool = False,
-    ) -> None:
+    ) -> int:
         """Go to a point (absolute, or relative to the current position)."""
         p = np.array([x, y, z], float)
         self._plan(self._start_point() + p if relative else p, duration_s, "goto")
+        return 0
 
-    def hl_stop(self) -> None:
+    def hl_start_trajectory(self, pieces: list[tuple[float, np.ndarray]]) -> int:
+        """Not flown by the stand-in (NotImplementedError): uploads are the simulator's."""
+        raise NotImplementedError("the kinematic stand-in runs no uploaded trajectories")
+
+    def hl_stop(self) -> int:
         """Stop the high-level planner: motors off if it has priority."""
         self._seg = None
         if self._prio == "hl":
             self._motors_off()
+        return 0
 
     def _start_point(self) -> np.ndarray:
         return self._sp_pos.copy() if self._prio == "hl" and self.motors_on else self.pos.copy()
@@ -153,16 +173,46 @@ class KinematicStandIn:
         self.motors_on = False
         self._prio = "hl"
 
+    # ----- supervisor -----
+    def arm(self, do_arm: bool) -> bool:
+        """Accepted; nothing changes (the stand-in is always armed)."""
+        return True
+
+    def crash_recovery(self) -> bool:
+        """Recovered unless crashed."""
+        return not self.crashed
+
+    def emergency_stop(self) -> None:
+        """Motors off now (a drone in the air crashes)."""
+        self.setpoint_stop()
+
+    def emergency_stop_watchdog(self) -> None:
+        """Nothing to refresh: the stand-in has no emergency-stop watchdog."""
+
+    def supervisor_info(self) -> int:
+        """Armed and able to fly; "flying" above the board, "high-level active" with a plan."""
+        bits = _READY
+        if self.status == "flying" and self.pos[2] > _AIRBORNE_M:
+            bits |= IS_FLYING
+        if self._seg is not None:
+            bits |= HL_ACTIVE
+        return bits
+
+    def reboot(self) -> None:
+        """The parameters back to their defaults and stored values; the motion goes on."""
+        self.param_table.reboot()
+
     # ----- parameters -----
     def set_param(self, name: str, value: float) -> None:
-        """Set a firmware parameter (stabilizer.controller, commander.enHighLevel, kalman.*)."""
-        self._params[name] = float(value)
-        if name == "kalman.resetEstimation" and float(value) >= 1:
+        """Set a firmware parameter (KeyError, ValueError as the firmware's table);
+        ``kalman.resetEstimation`` >= 1 restarts the variances' settling."""
+        v = self.param_table.set(name, value)
+        if name == "kalman.resetEstimation" and v >= 1:
             self._reset_t = self.t
 
     def get_param(self, name: str) -> float:
-        """Read a firmware parameter."""
-        return self._params[name]
+        """Read a firmware parameter (KeyError for unknown names)."""
+        return self.param_table.get(name)
 
     # ----- simulation -----
     def advance(self, dt_s: float) -> None:

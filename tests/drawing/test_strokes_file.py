@@ -16,7 +16,7 @@ from magnasketch.drawing import (
     write_preview_png,
     write_strokes_svg,
 )
-from magnasketch.drawing.board import fit_to_board
+from magnasketch.drawing.placement import fit_to_board
 from magnasketch.errors import UserError
 
 from .helpers import CFG, load_or_one_line_error

@@ -15,13 +15,13 @@ from magnasketch.firmware.commander import (
     Commander,
     Setpoint,
 )
-from magnasketch.firmware.planner import FLYING, IDLE, Planner
+from magnasketch.firmware.hl_planner import FLYING, IDLE, Planner
 
 
 def test_go_to_is_smooth_and_ends_at_rest():
     pl = Planner()
     pl.tell_state(np.zeros(3), np.zeros(3), 0.0)
-    assert pl.go_to(0.3, -0.1, 0.2, 0.0, 2.0, t=1.0)
+    assert pl.go_to((0.3, -0.1, 0.2), 0.0, 2.0, t=1.0)
     p, v, a, _ = pl.evaluate(1.0)
     assert np.allclose(p, 0) and np.allclose(v, 0)
     p, v, a, _ = pl.evaluate(3.0)
@@ -38,9 +38,9 @@ def test_go_to_is_smooth_and_ends_at_rest():
 def test_go_to_starts_from_current_setpoint_with_its_velocity():
     pl = Planner()
     pl.tell_state(np.zeros(3), np.zeros(3), 0.0)
-    pl.go_to(1.0, 0.0, 0.0, 0.0, 2.0, t=0.0)
+    pl.go_to((1.0, 0.0, 0.0), 0.0, 2.0, t=0.0)
     p_mid, v_mid, a_mid, _ = pl.evaluate(1.0)
-    pl.go_to(0.0, 0.0, 0.0, 0.0, 2.0, t=1.0)  # reverse mid-flight
+    pl.go_to((0.0, 0.0, 0.0), 0.0, 2.0, t=1.0)  # reverse mid-flight
     p, v, a, _ = pl.evaluate(1.0)
     assert np.allclose(p, p_mid) and np.allclose(v, v_mid) and np.allclose(a, a_mid)
 
@@ -72,12 +72,12 @@ def test_lowlevel_preempts_and_notify_hands_back():
     assert cmd.priority == PRIO_CRTP and cmd.planner.state == IDLE  # HL stopped
     assert cmd.step(1.01).kind == FULL_STATE
     # a high-level go_to without notify does not take over while streaming
-    cmd.planner.go_to(0.1, 0.0, 0.3, 0.0, 1.0, 1.02)
+    cmd.planner.go_to((0.1, 0.0, 0.3), 0.0, 1.0, 1.02)
     cmd.set_lowlevel(ll, 1.02)
     assert cmd.step(1.03).kind == FULL_STATE
     cmd.tell_state(np.array([0.0, 0.0, 0.3]), np.zeros(3), 0.0)  # the estimate, every 10 ms
     cmd.notify_setpoint_stop(100, 1.05)
-    cmd.planner.go_to(0.1, 0.0, 0.3, 0.0, 1.0, 1.05)
+    cmd.planner.go_to((0.1, 0.0, 0.3), 0.0, 1.0, 1.05)
     sp = cmd.step(1.06)
     assert sp.kind == HIGHLEVEL and np.allclose(sp.pos, [0, 0, 0.3], atol=1e-3)
 

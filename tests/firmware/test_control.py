@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from magnasketch.config import load_config
-from magnasketch.firmware import mellinger as M
+from magnasketch.firmware.mellinger import (
+    MASS,
+    N_MEL_STATE,
+    mellinger_gains,
+    mellinger_reset,
+    mellinger_step,
+)
 from magnasketch.firmware.pid import (
     N_ATT_STATE,
     Lpf2p,
@@ -19,8 +25,8 @@ from magnasketch.firmware.pid import (
     attitude_rate_step,
 )
 from magnasketch.firmware.power import distribute, hover_pwm, motor_params, pwm_to_u
-from magnasketch.model import params as P
 from magnasketch.model.dynamics import state_derivative
+from magnasketch.model.params import pack
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +87,7 @@ def test_position_mode_ignores_velocity_setpoint(cfg):
 
 
 def _torques(u: np.ndarray, cfg) -> np.ndarray:
-    p = P.pack(cfg.model.__class__(contact="none"))
+    p = pack(cfg.model.__class__(contact="none"))
     x = np.zeros(13)
     x[2], x[3] = 0.5, 1.0
     d = state_derivative(x, u, p)
@@ -135,19 +141,19 @@ def test_hover_pwm_from_motor_curve(cfg):
 
 
 def test_mellinger_hover_and_feedforward(cfg):
-    assert M.mellinger_gains(cfg.sim, 0.034)[M.MASS] == cfg.sim.mel_mass_kg == 0.029  # CF_MASS
-    g = M.mellinger_gains(dataclasses.replace(cfg.sim, mel_mass_kg=0.0), 0.034)  # model's mass
-    s = np.zeros(M.N_MEL_STATE)
-    M.mellinger_reset(s)
+    assert mellinger_gains(cfg.sim, 0.034)[MASS] == cfg.sim.mel_mass_kg == 0.029  # CF_MASS
+    g = mellinger_gains(dataclasses.replace(cfg.sim, mel_mass_kg=0.0), 0.034)  # model's mass
+    s = np.zeros(N_MEL_STATE)
+    mellinger_reset(s)
     q = np.array([1.0, 0, 0, 0])
     sp = np.zeros(13)
     est = np.zeros(6)
-    thrust, r, p, y = M.mellinger_step(g, s, q, np.zeros(3), sp, est, True, 0.002)
+    thrust, r, p, y = mellinger_step(g, s, q, np.zeros(3), sp, est, True, 0.002)
     assert thrust == pytest.approx(0.034 * 9.81 * 132000, rel=1e-6)
     assert abs(r) < 1e-6 and abs(p) < 1e-6 and abs(y) < 1e-6
     # acceleration feed-forward in +x: the desired thrust tilts forward, i.e. nose down,
     # which in the legacy convention is a negative pitch command
-    M.mellinger_reset(s)
+    mellinger_reset(s)
     sp[6] = 1.0
-    _, r, p, _ = M.mellinger_step(g, s, q, np.zeros(3), sp, est, True, 0.002)
+    _, r, p, _ = mellinger_step(g, s, q, np.zeros(3), sp, est, True, 0.002)
     assert p < -1000 and abs(r) < 1e-6

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from magnasketch.config import load_config
-from magnasketch.firmware import mellinger as M
 from magnasketch.firmware import supervisor as SV
+from magnasketch.firmware.hl_planner import Planner
+from magnasketch.firmware.mellinger import mellinger_gains
 from magnasketch.firmware.params import (
     PARAM_SPECS,
     SPECS,
@@ -18,7 +19,6 @@ from magnasketch.firmware.params import (
     default_values,
     mellinger_gains_from,
 )
-from magnasketch.firmware.planner import Planner
 
 
 def _run(s: SV.Supervisor, t0: float, t1: float, motors: bool, **kw: object) -> float:
@@ -142,7 +142,7 @@ def test_parameter_table_types_defaults_and_storage():
                for n in d if n.startswith("ctrlMel."))  # fmt: skip
     assert len({p.name for p in PARAM_SPECS}) == len(PARAM_SPECS) == len(d)
     np.testing.assert_allclose(
-        mellinger_gains_from(d), M.mellinger_gains(cfg.sim, 0.034, 128000.0), rtol=1e-7
+        mellinger_gains_from(d), mellinger_gains(cfg.sim, 0.034, 128000.0), rtol=1e-7
     )
     assert cast("stabilizer.controller", 2.7) == 2.0
     m = cast("ctrlMel.mass", 0.1)

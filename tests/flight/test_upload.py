@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from magnasketch.errors import UserError
-from magnasketch.firmware.planner import Planner
+from magnasketch.firmware.hl_planner import Planner
 from magnasketch.flight import ppoly
 
 
@@ -45,7 +45,7 @@ def test_the_planner_runs_uploaded_pieces_then_holds_the_end() -> None:
         np.testing.assert_allclose(ev[0], ppoly.evaluate(pieces, np.array([tk]))[0][0], atol=1e-12)
     end = pl.evaluate(5.0 + 100.0)
     assert end is not None and np.allclose(end[0], pos[-1], atol=1e-4)
-    assert pl.go_to(0.0, 0.0, 0.3, 0.0, 1.0, 6.0)  # a go_to takes over from the trajectory
+    assert pl.go_to((0.0, 0.0, 0.3), 0.0, 1.0, 6.0)  # a go_to takes over from the trajectory
     assert not pl._pieces
 
 

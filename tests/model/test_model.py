@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from magnasketch.config import load_config
-from magnasketch.model import params as P
 from magnasketch.model.dynamics import contact_info, rk4_step, rollout, state_derivative
 from magnasketch.model.equilibrium import hover, in_contact
 from magnasketch.model.errorstate import compose, difference
 from magnasketch.model.linearize import discrete_jacobians, equilibrium_residual
+from magnasketch.model.params import DRAG, TIPX, combined_body, pack, without_friction
 
 H = 0.01
 
@@ -39,7 +39,7 @@ def _fd_jacobians(p, x0, u0):
 @pytest.mark.parametrize("where", ["hover", "contact", "moving"])
 def test_jacobians_match_finite_differences(name: str, where: str) -> None:
     m = load_config(name).model
-    p = P.pack(m)
+    p = pack(m)
     x, u = hover(m, z=0.3) if where == "hover" else in_contact(m, 0.002)
     if where == "moving":  # tilted, sliding and rotating in contact
         x = compose(
@@ -47,7 +47,7 @@ def test_jacobians_match_finite_differences(name: str, where: str) -> None:
         )
         u = u + np.array([0.01, -0.02, 0.0, 0.015])
     if name == "paper" and where != "moving":
-        p = P.without_friction(p)  # its friction has a kink at v = 0: no derivative to compare
+        p = without_friction(p)  # its friction has a kink at v = 0: no derivative to compare
     A, B = discrete_jacobians(p, x, u, H)
     Af, Bf = _fd_jacobians(p, x, u)
     assert np.allclose(A, Af, atol=1e-6 * max(1, np.abs(A).max()))
@@ -57,7 +57,7 @@ def test_jacobians_match_finite_differences(name: str, where: str) -> None:
 @pytest.mark.parametrize("name", ["cf21", "cf21-free", "paper"])
 def test_equilibria_hold(name: str) -> None:
     m = load_config(name).model
-    p = P.pack(m)
+    p = pack(m)
     for x, u in [hover(m, 0.5), in_contact(m, 0.002)]:
         assert equilibrium_residual(p, x, u, H) < 1e-8
     x, u = hover(load_config("paper").model)
@@ -68,7 +68,7 @@ def test_equilibria_hold(name: str) -> None:
 
 def test_payload_is_combined_with_airframe() -> None:
     m = load_config().model
-    mt, com, j = P.combined_body(m)
+    mt, com, j = combined_body(m)
     assert mt == pytest.approx(m.airframe_mass_kg + m.payload_mass_kg)
     assert com[2] == pytest.approx(m.payload_mass_kg * m.payload_com_m[2] / mt)
     # a payload hanging below adds to roll/pitch inertia far more than to yaw
@@ -77,7 +77,7 @@ def test_payload_is_combined_with_airframe() -> None:
 
 def test_contact_normal_force_never_negative_and_lifts_off() -> None:
     m = load_config().model
-    p = P.pack(m)
+    p = pack(m)
     x, _ = hover(m, 0.0)
     normals, gaps, fz = [], [], []
     for z in np.linspace(-0.015, 0.03, 400):
@@ -101,20 +101,20 @@ def test_contact_normal_force_never_negative_and_lifts_off() -> None:
 
 def test_friction_opposes_sliding_and_scales_with_normal_force() -> None:
     m = load_config().model
-    p = P.pack(m)
+    p = pack(m)
     x, _ = in_contact(m, 0.002)
     x[7] = 0.1
     c = contact_info(x, p)
     assert c[5] < 0 and abs(c[6]) < 1e-12
     assert -c[5] == pytest.approx(m.friction_mu * c[3], rel=0.01)  # saturated Coulomb at 0.1 m/s
-    assert c[0] < x[0] + P.pack(m)[P.TIPX]  # the compliant arm lets the tip lag behind
+    assert c[0] < x[0] + pack(m)[TIPX]  # the compliant arm lets the tip lag behind
     x[7] = 0.0
     assert abs(contact_info(x, p)[5]) < 1e-12  # smoothed: no force at rest
 
 
 def test_free_fall_and_hover_rollout() -> None:
     m = load_config("cf21-free").model
-    p = P.pack(m)
+    p = pack(m)
     x, u = hover(m, 1.0)
     X = rollout(x, np.zeros((100, 4)), p, H)
     assert X[-1, 2] == pytest.approx(1.0 - 0.5 * 9.8 * 1.0**2, abs=1e-6)
@@ -129,7 +129,7 @@ def test_rotor_drag_brakes_horizontal_motion_only() -> None:
     """Foerster's rotor drag: -k_d * (sum of rotor speeds) * v in the rotor plane, ~8 mN per m/s at
     hover; a vertical climb is not braked, and with k_d = 0 nothing is."""
     m = load_config("cf21-free").model
-    p = P.pack(m)
+    p = pack(m)
     x, u = hover(m, 1.0)
     x[7], x[8], x[9] = 0.1, -0.05, 0.2
     a = state_derivative(x, u, p)[7:10]
@@ -138,8 +138,8 @@ def test_rotor_drag_brakes_horizontal_motion_only() -> None:
     assert a[:2] == pytest.approx(expect, rel=1e-9)
     assert 0.006 < -expect[0] * m.mass_kg / 0.1 < 0.010  # N per m/s
     assert abs(a[2]) < 1e-9
-    p0 = P.pack(load_config("paper").model)  # the paper's model has none
-    assert p0[P.DRAG] == 0.0
+    p0 = pack(load_config("paper").model)  # the paper's model has none
+    assert p0[DRAG] == 0.0
     # tilted and yawed: the drag is in the rotor plane, R diag(1, 1, 0) R' v
     half = np.radians([10.0, 0.0, 30.0]) / 2  # roll 10 deg, then yaw 30 deg about world z
     qr = np.array([np.cos(half[0]), np.sin(half[0]), 0.0, 0.0])

@@ -10,8 +10,8 @@ import pytest
 
 from magnasketch.config import load_config, override
 from magnasketch.drawing import Drawing
-from magnasketch.model import params as P
 from magnasketch.model.dynamics import contact_batch
+from magnasketch.model.params import pack
 from magnasketch.mpc.boxqp import OPTIMAL
 from magnasketch.mpc.ltv import _condensed, ltv_step, reference_model
 from magnasketch.mpc.tracker import build_mpc, reference_inputs, reference_states, track
@@ -77,7 +77,7 @@ def test_reference_carries_the_rotor_drag() -> None:
 def test_reference_linearisation_draws_closer_than_hover() -> None:
     base = load_config()
     ref = _circle_reference(base)
-    p = P.pack(base.model)
+    p = pack(base.model)
     errs = {}
     for lin in ("reference", "hover"):
         cfg = dataclasses.replace(base, mpc=dataclasses.replace(base.mpc, linearization=lin))

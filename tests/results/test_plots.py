@@ -7,28 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from magnasketch.model.attitude import euler_deg, normalized
 from magnasketch.reference import read_reference
 from magnasketch.results.flight_plots import flight_figures, plot_error_histograms
 from magnasketch.results.plots import plot_control_effort, plot_history, trajectory_figures
-from magnasketch.results.plotting import fig_to_png, interp_rows, quat_to_euler_deg
-from magnasketch.results.replay import euler_deg_to_quat
+from magnasketch.results.plotting import fig_to_png, interp_rows
 from magnasketch.trajectory import read_trajectory
 
 from . import synth
 
 PNG = b"\x89PNG\r\n\x1a\n"
-
-
-def test_euler_from_quaternion_scalar_first() -> None:
-    s = np.sqrt(0.5)
-    c, h = np.cos(np.radians(30)), np.sin(np.radians(30))  # pitch 60 deg (90 is gimbal lock)
-    q = np.array([[1, 0, 0, 0], [s, s, 0, 0], [c, 0, h, 0], [s, 0, 0, s], [0, 0, 0, 1.0]])
-    e = quat_to_euler_deg(q)
-    np.testing.assert_allclose(e[:4], [[0, 0, 0], [90, 0, 0], [0, 60, 0], [0, 0, 90]], atol=1e-9)
-    assert abs(abs(e[4, 2]) - 180) < 1e-9
-    rng = np.random.default_rng(1)
-    ang = rng.uniform([-80, -80, -170], [80, 80, 170], size=(50, 3))
-    np.testing.assert_allclose(quat_to_euler_deg(euler_deg_to_quat(*ang.T)), ang, atol=1e-9)
 
 
 def test_interp_rows_onto_other_time_base() -> None:
@@ -51,7 +39,7 @@ def test_trajectory_figures_on_the_papers_mpc_output(paper_dir: Path) -> None:
     np.testing.assert_allclose(ref_line.get_ydata(), ref.pos[:, 0])
     # orientation against the reference's Euler angles, in degrees
     roll = figs["orientation"].axes[0].get_lines()[0].get_ydata()
-    np.testing.assert_allclose(roll, quat_to_euler_deg(traj.quat)[:, 0])
+    np.testing.assert_allclose(roll, euler_deg(normalized(traj.quat))[:, 0])
     # tracking error norm is |pos - ref| after interpolating the reference onto traj.t (mm)
     norm = figs["tracking error"].axes[0].get_lines()[3].get_ydata()
     want = 1000 * np.linalg.norm(traj.pos - interp_rows(traj.t, ref.t, ref.pos), axis=1)

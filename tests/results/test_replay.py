@@ -11,7 +11,7 @@ import pytest
 import umsgpack
 
 from magnasketch.results.meshcat_offline import viewer_js
-from magnasketch.results.replay import quat_to_rotmat, replay_from_log, replay_html
+from magnasketch.results.replay import replay_from_log, replay_html
 from magnasketch.results.settings import ResultsConfig
 
 from . import synth
@@ -22,12 +22,6 @@ def commands(page: str) -> list[dict]:
     return [
         umsgpack.unpackb(base64.b64decode(b)) for b in re.findall(r'"([A-Za-z0-9+/=]+)"', blobs)
     ]
-
-
-def test_rotation_matrix_from_scalar_first_quaternion() -> None:
-    s = np.sqrt(0.5)
-    r = quat_to_rotmat(np.array([[s, 0, 0, s]]))[0]  # 90 deg about z
-    np.testing.assert_allclose(r @ [1, 0, 0], [0, 1, 0], atol=1e-12)
 
 
 def test_replay_page_is_offline_and_animates(tmp_path: Path) -> None:

@@ -164,7 +164,7 @@ def test_mellinger_mass_parameter_sets_the_hover(cfg):
     # hover scale and it sits a few mm high; with both it holds the setpoint
     cf2 = VirtualCrazyflie(cfg, noise="none", controller="mellinger")
     cf2.set_param("ctrlMel.mass", cf2.model.mass_kg)
-    assert cf2.mel_g[MASS] == pytest.approx(cf2.model.mass_kg)
+    assert cf2.mel_gains[MASS] == pytest.approx(cf2.model.mass_kg)
     assert _hover_error(cf2) < -0.002
     cf3 = VirtualCrazyflie(cfg, noise="none", controller="mellinger")
     weight = cf3.model.mass_kg * cfg.model.gravity_mps2
@@ -185,4 +185,4 @@ def test_parameters_reach_the_pid_and_survive_a_reboot_only_if_stored(cfg):
     cf.reboot()
     assert cf.get_param("posCtlPid.zKp") == cfg.sim.pid_pos_z[0]  # not stored: the default
     assert cf.poscon.pz.kp == cfg.sim.pid_pos_z[0]
-    assert cf.get_param("ctrlMel.kp_z") == 2.0 and cf.mel_g[4] == 2.0  # stored
+    assert cf.get_param("ctrlMel.kp_z") == 2.0 and cf.mel_gains[4] == 2.0  # stored

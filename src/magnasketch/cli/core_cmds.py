@@ -49,24 +49,24 @@ def model_check(
     closed-loop eigenvalue magnitude (must be < 1), free hover and in contact."""
     import numpy as np
 
-    from magnasketch.model import params as P
     from magnasketch.model.equilibrium import hover, in_contact
     from magnasketch.model.linearize import dlqr, equilibrium_residual, linearize
+    from magnasketch.model.params import MASS, pack, without_friction
     from magnasketch.mpc.tracker import cost_matrices
 
     cfg = get_config(preset, config)
     m, h = cfg.model, cfg.mpc.dt_s
-    p = P.pack(m)
+    p = pack(m)
     Q, R = cost_matrices(cfg)
     points = [("free hover (z = 1 m)", *hover(m, z=1.0))]
     if m.contact == "compliant":
         pre = cfg.mpc.linearize_preload_m
         points.append((f"in contact (preload {pre * 1e3:g} mm)", *in_contact(m, pre)))
     ok = True
-    typer.echo(f"preset {cfg.preset}: mass {p[P.MASS] * 1e3:.3f} g, contact model {m.contact}")
+    typer.echo(f"preset {cfg.preset}: mass {p[MASS] * 1e3:.3f} g, contact model {m.contact}")
     for name, x, u in points:
         res = equilibrium_residual(p, x, u, h)
-        lin = linearize(P.without_friction(p), x, u, h)
+        lin = linearize(without_friction(p), x, u, h)
         K, _ = dlqr(lin.A, lin.B, Q, R)
         eig = float(np.max(np.abs(np.linalg.eigvals(lin.A - lin.B @ K))))
         inside = m.u_min <= u[0] <= m.u_max

@@ -12,6 +12,10 @@ from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
 from magnasketch.errors import UserError
 
 _UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "": 1.0}
+_INPUT_HELP = (
+    "SVG, PNG/JPEG, CSV of x,y points, text:Hello, shape:NAME[:k=v,...] "
+    "(figure8, circle, spiral, star, lissajous, rect), example:cat, or a strokes.svg."
+)
 
 
 def parse_length(text: str, what: str) -> float:
@@ -47,12 +51,7 @@ def parse_point(text: str, what: str) -> tuple[float, float]:
 
 @app.command("strokes")
 def strokes_cmd(
-    source: str = typer.Argument(
-        ...,
-        metavar="INPUT",
-        help="SVG, PNG/JPEG, CSV of x,y points, text:Hello, shape:NAME[:k=v,...] "
-        "(figure8, circle, spiral, star, lissajous, rect), example:cat, or a strokes.svg.",
-    ),
+    source: str = typer.Argument(..., metavar="INPUT", help=_INPUT_HELP),
     output: Path = typer.Option(
         Path("strokes.svg"), "--output", "-o", help="strokes.svg to write."
     ),

@@ -10,18 +10,17 @@ from magnasketch.cli.app import app, bench_app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
 from magnasketch.errors import UserError
 
+_INPUT_HELP = (
+    "strokes.svg, anything 'draw' accepts (SVG, image, text, shape:...), or a reference CSV (ours "
+    "or the paper's 12-column waypoints)."
+)
 _OutputOpt = typer.Option(..., "--output", "-o", help="Reference CSV to write.")
 _PlotOpt = typer.Option(None, "--plot", help="Also write a speed-profile PNG.")
 
 
 @app.command("plan")
 def plan_cmd(
-    source: str = typer.Argument(
-        ...,
-        metavar="INPUT_OR_STROKES",
-        help="strokes.svg, anything 'draw' accepts (SVG, image, text, shape:...), or a reference "
-        "CSV (ours or the paper's 12-column waypoints).",
-    ),
+    source: str = typer.Argument(..., metavar="INPUT_OR_STROKES", help=_INPUT_HELP),
     output: Path = _OutputOpt,
     speed: float | None = typer.Option(None, "--speed", help="Max drawing speed (m/s)."),
     accel: float | None = typer.Option(None, "--accel", help="Max acceleration (m/s^2)."),

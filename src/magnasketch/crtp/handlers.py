@@ -18,23 +18,14 @@ board-frame vehicle calls here.
 from __future__ import annotations
 
 import errno
-import inspect
 import math
 import struct
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from magnasketch.crtp.codec import (
-    PORT_HL,
-    PORT_SUPERVISOR,
-    TYPE_FULL_STATE,
-    TYPE_POSITION,
-    TYPE_STOP,
-    decode_full_state,
-)
+from magnasketch.crtp import codec
 from magnasketch.crtp.record import Received
-from magnasketch.crtp.toc import supervisor_info
 from magnasketch.firmware.supervisor import IS_ARMED
 
 if TYPE_CHECKING:
@@ -88,48 +79,48 @@ class CommandHandler:
             self.note("unsupported", ("rpyt", roll, pitch, yawrate, thrust))
 
     def _generic(self, data: bytes) -> None:
-        s, v, b = self.srv, self.srv.vehicle, self.srv.board
+        srv, vehicle, board = self.srv, self.srv.vehicle, self.srv.board
         kind = data[0]
-        if kind == TYPE_STOP:
+        if kind == codec.TYPE_STOP:
             self.note("stop", ())
-            v.setpoint_stop()
-        elif kind == TYPE_FULL_STATE and len(data) >= 29:
-            if s.drop > 0 and s._rng.random() < s.drop:
-                s.dropped += 1
+            vehicle.setpoint_stop()
+        elif kind == codec.TYPE_FULL_STATE and len(data) >= 29:
+            if srv.drop > 0 and srv._rng.random() < srv.drop:
+                srv.dropped += 1
                 return
-            pos, vel, acc, q, rates = decode_full_state(data)
-            pb = b.pos_to_board(pos)
+            pos, vel, acc, q, rates = codec.decode_full_state(data)
+            pos_b = board.pos_to_board(pos)
             self.note("full_state", tuple(float(x) for x in pos))
-            vb, ab = b.vec_to_board(np.stack([vel, acc]), at_board=pb)
-            v.setpoint_full_state(pb, vb, ab, b.quat_to_board(q), rates)
-        elif kind == TYPE_POSITION and len(data) >= 17:
+            vel_b, acc_b = board.vec_to_board(np.stack([vel, acc]), at_board=pos_b)
+            vehicle.setpoint_full_state(pos_b, vel_b, acc_b, board.quat_to_board(q), rates)
+        elif kind == codec.TYPE_POSITION and len(data) >= 17:
             x, y, z, yaw_deg = struct.unpack("<ffff", bytes(data[1:17]))
-            pb = b.pos_to_board(np.array([x, y, z]))
+            pos_b = board.pos_to_board(np.array([x, y, z]))
             self.note("position", (x, y, z, yaw_deg))
-            yaw_b = math.degrees(b.yaw_to_board(math.radians(yaw_deg)))
-            v.setpoint_position(float(pb[0]), float(pb[1]), float(pb[2]), yaw_b)
+            yaw_b = math.degrees(board.yaw_to_board(math.radians(yaw_deg)))
+            vehicle.setpoint_position(float(pos_b[0]), float(pos_b[1]), float(pos_b[2]), yaw_b)
         else:
             self.note("unsupported", (0x7, 0, kind))
 
     def _high_level(self, data: bytes) -> None:
         ret = self._high_level_command(data)
         reply = bytes(data[:3]).ljust(3, b"\0") + bytes([ret & 0xFF])
-        self.srv.send(PORT_HL, 0, reply)  # the firmware answers every high-level packet
+        self.srv.send(codec.PORT_HL, 0, reply)  # the firmware answers every high-level packet
 
     def _high_level_command(self, data: bytes) -> int:
-        v, b = self.srv.vehicle, self.srv.board
+        vehicle, board = self.srv.vehicle, self.srv.board
         cmd = data[0]
-        z0 = b.origin_m[2]
+        z0 = board.origin_m[2]
         if cmd in (HL_TAKEOFF_2, HL_LAND_2) and len(data) >= 15:
             _, _, h, yaw, use_current, dur = struct.unpack("<BBff?f", bytes(data[:15]))
-            yaw_b = None if use_current else b.yaw_to_board(yaw)
+            yaw_b = None if use_current else board.yaw_to_board(yaw)
             return self._takeoff_land(cmd == HL_TAKEOFF_2, h - z0, dur, h, yaw_b)
         if cmd in (HL_TAKEOFF, HL_LAND) and len(data) >= 10:  # removed from the firmware
             _, _, h, dur = struct.unpack("<BBff", bytes(data[:10]))
             return self._takeoff_land(cmd == HL_TAKEOFF, h - z0, dur, h, None)
         if cmd == HL_STOP:
             self.note("hl_stop", ())
-            return _ret(v.hl_stop())
+            return vehicle.hl_stop()
         if cmd in (HL_GO_TO, HL_GO_TO_2):
             if cmd == HL_GO_TO and len(data) >= 23:
                 _, _, rel, x, y, z, yaw, dur = struct.unpack("<BBBfffff", bytes(data[:23]))
@@ -140,11 +131,11 @@ class CommandHandler:
                 return errno.ENOEXEC
             self.note("hl_go_to", (x, y, z, yaw, dur, bool(rel)))
             if rel:
-                p = b.vec_to_board(np.array([x, y, z]))
+                p = board.vec_to_board(np.array([x, y, z]))
             else:
-                p = b.pos_to_board(np.array([x, y, z]))
-            return _ret(v.hl_go_to(float(p[0]), float(p[1]), float(p[2]), b.yaw_to_board(yaw),
-                                   dur, relative=bool(rel)))  # fmt: skip
+                p = board.pos_to_board(np.array([x, y, z]))
+            return vehicle.hl_go_to(float(p[0]), float(p[1]), float(p[2]),
+                                    board.yaw_to_board(yaw), dur, relative=bool(rel))  # fmt: skip
         if cmd == HL_SET_GROUP_MASK:
             self.note("hl_group_mask", tuple(data[1:2]))
             return 0
@@ -156,9 +147,7 @@ class CommandHandler:
     ) -> int:
         self.note("hl_takeoff" if takeoff else "hl_land", (h_world, dur))
         fn = self.srv.vehicle.hl_takeoff if takeoff else self.srv.vehicle.hl_land
-        if "yaw_rad" in inspect.signature(fn).parameters:
-            return _ret(fn(h_board, dur, yaw_rad=yaw_b))
-        return _ret(fn(h_board, dur))  # a vehicle that keeps its yaw (a test double)
+        return fn(h_board, dur, yaw_rad=yaw_b)
 
     # ----- supervisor -----
     def supervisor(self, ch: int, data: bytes) -> None:
@@ -168,7 +157,7 @@ class CommandHandler:
         cmd = data[0]
         with self.srv._lock:
             if ch == 0:
-                bits = supervisor_info(self.srv.vehicle, self.srv.airborne())
+                bits = self.srv.vehicle.supervisor_info()
                 if cmd == SUP_GET_STATE_BITFIELD:
                     self._sup_reply(cmd, struct.pack("<H", bits))
                 elif 0x01 <= cmd <= 0x0B:
@@ -185,40 +174,30 @@ class CommandHandler:
                     self.emergency_stop_watchdog()
                     self._sup_reply(cmd, b"", ch=1)
                 else:
-                    self.note("unsupported", (PORT_SUPERVISOR, ch, cmd))
+                    self.note("unsupported", (codec.PORT_SUPERVISOR, ch, cmd))
 
     def _sup_reply(self, cmd: int, body: bytes, ch: int = 0) -> None:
-        self.srv.send(PORT_SUPERVISOR, ch, bytes([0x80 | cmd]) + body)
+        self.srv.send(codec.PORT_SUPERVISOR, ch, bytes([0x80 | cmd]) + body)
 
     def arm(self, do_arm: bool) -> None:
         """An arming request (supervisor port, or the platform port of protocol < 12)."""
-        v = self.srv.vehicle
+        vehicle = self.srv.vehicle
         self.note("arm", (do_arm,))
-        fn = getattr(v, "arm", None)
-        ok = bool(fn(do_arm)) if fn is not None else True
-        armed = bool(supervisor_info(v, self.srv.airborne()) & IS_ARMED)
+        ok = bool(vehicle.arm(do_arm))
+        armed = bool(vehicle.supervisor_info() & IS_ARMED)
         self._sup_reply(SUP_ARM, bytes([ok, armed]), ch=1)
 
     def recover(self) -> None:
         """A crash-recovery request."""
-        fn = getattr(self.srv.vehicle, "crash_recovery", None)
-        ok = bool(fn()) if fn is not None else not getattr(self.srv.vehicle, "crashed", False)
+        ok = bool(self.srv.vehicle.crash_recovery())
         self.note("crash_recovery", (ok,))
         self._sup_reply(SUP_RECOVER, bytes([1, ok]), ch=1)
 
     def emergency_stop(self) -> None:
-        """Emergency stop: motors off, the drone locked (a vehicle without a supervisor: stop)."""
+        """Emergency stop: motors off, the drone locked."""
         self.note("emergency_stop", ())
-        v = self.srv.vehicle
-        getattr(v, "emergency_stop", v.setpoint_stop)()
+        self.srv.vehicle.emergency_stop()
 
     def emergency_stop_watchdog(self) -> None:
         """Refresh the emergency-stop watchdog."""
-        fn = getattr(self.srv.vehicle, "emergency_stop_watchdog", None)
-        if fn is not None:
-            fn()
-
-
-def _ret(result: object) -> int:
-    """A vehicle call's result as the firmware's answer byte (None: accepted)."""
-    return int(result) if isinstance(result, int) and not isinstance(result, bool) else 0
+        self.srv.vehicle.emergency_stop_watchdog()

@@ -7,8 +7,8 @@ Channels (``param_logic.c``, cflib's ``param.py``): 0 TOC, 1 read ``[id, status 
 persistent state ``[4, id, 1 stored | 0 not, default (, stored)]`` or ``[4, id, ENOENT]``,
 persistent clear ``[5, id, error]``, default value (v1 ``[6, id, value]``, v2 ``[8, id, 0, value]``).
 
-Values live in the vehicle (``get_param`` / ``set_param``) and, for a vehicle without a firmware
-parameter table (a test double), in this service's own table with the stock defaults.
+Values are the vehicle's: read with ``get_param``, written with ``set_param`` (so its controllers
+follow); defaults and stored values come from its parameter table (``param_table``).
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ import errno
 import struct
 from typing import TYPE_CHECKING
 
-from magnasketch.config.sim import SimConfig
 from magnasketch.crtp.codec import PORT_PARAM
 from magnasketch.crtp.record import Received
 from magnasketch.crtp.toc import (
@@ -28,10 +27,10 @@ from magnasketch.crtp.toc import (
     toc_entry,
     toc_reply,
 )
-from magnasketch.firmware.params import ParamTable, default_values
 
 if TYPE_CHECKING:
     from magnasketch.crtp.server import VirtualCrazyflieServer
+    from magnasketch.firmware.params import ParamTable
 
 MISC_SETBYNAME, MISC_EXT_TYPE, MISC_STORE, MISC_STATE, MISC_CLEAR = 0, 2, 3, 4, 5
 MISC_DEFAULT, MISC_EXT_TYPE_V2, MISC_DEFAULT_V2 = 6, 7, 8
@@ -46,21 +45,18 @@ class ParamService:
         self.entries = [toc_entry(p.name, p.type_byte) for p in PARAM_VARS]
         self.index = {p.name: i for i, p in enumerate(PARAM_VARS)}
         self.values = {"sim.virtual": 1.0}
-        table = getattr(srv.vehicle, "param_table", None)
-        self.own_table = not isinstance(table, ParamTable)
-        self.table: ParamTable = (
-            ParamTable(default_values(SimConfig())) if self.own_table else table  # type: ignore[assignment]
-        )
+
+    @property
+    def table(self) -> ParamTable:
+        """The vehicle's parameter table (defaults, stored values)."""
+        return self.srv.vehicle.param_table
 
     def value(self, i: int) -> float:
         """The current value of parameter ``i``."""
         p = PARAM_VARS[i]
         if not p.vehicle:
             return self.values.get(p.name, 0.0)
-        try:
-            return float(self.srv.vehicle.get_param(p.name))
-        except (KeyError, AttributeError):
-            return self.table.get(p.name) if p.name in self.table else 0.0
+        return float(self.srv.vehicle.get_param(p.name))
 
     def _write(self, i: int, v: float) -> None:
         p = PARAM_VARS[i]
@@ -68,8 +64,6 @@ class ParamService:
         try:
             if p.vehicle:
                 srv.vehicle.set_param(p.name, v)
-                if self.own_table and p.name in self.table:
-                    self.table.set(p.name, v)
         except (KeyError, ValueError):
             return  # the firmware keeps its value; the reply says which
         srv.record.add(Received(srv.sim_time(), "param", (p.name, float(v)), srv.airborne()))
@@ -135,8 +129,6 @@ class ParamService:
                 send(bytes([errno.EINVAL]))
                 return
             if cmd == MISC_STORE:
-                if self.own_table:  # the stand-in holds its values itself
-                    self.table.set(p.name, self.value(idx))
                 ok = self.table.store(p.name)
             else:
                 ok = self.table.clear(p.name)

@@ -14,8 +14,8 @@ once).
 Protocol version 12 (``CRTP_PROTOCOL_VERSION``): cflib then uses the supervisor port (9) for
 arming, crash recovery and emergency stops; the older platform-port arming ``[0x01, do_arm]`` is
 accepted too. The bootloader commands cflib's ``PowerSwitch`` sends on the link port (channel 3,
-``[0xFE, cmd, ...]``: reset to firmware, system off / on) reboot the vehicle (``reboot()``, if it
-has one): supervisor unlocked, log blocks gone, parameters back to their defaults and stored values.
+``[0xFE, cmd, ...]``: reset to firmware, system off / on) reboot the vehicle (``reboot()``):
+supervisor unlocked, log blocks gone, parameters back to their defaults and stored values.
 """
 
 from __future__ import annotations
@@ -27,10 +27,9 @@ import socket
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from magnasketch.board import BoardPose
-from magnasketch.config.sim import SimConfig
 from magnasketch.crtp.codec import (
     PORT_GENERIC,
     PORT_HL,
@@ -48,7 +47,9 @@ from magnasketch.crtp.handlers import CommandHandler
 from magnasketch.crtp.logservice import LogService
 from magnasketch.crtp.paramservice import ParamService
 from magnasketch.crtp.record import CommandRecord
-from magnasketch.sim.ink import render_ink
+
+if TYPE_CHECKING:
+    from magnasketch.firmware.interface import Vehicle
 
 DEFAULT_PORT = 19850
 PROTOCOL_VERSION = 12
@@ -60,15 +61,15 @@ BOOTLOADER_RESET, BOOTLOADER_SYSOFF, BOOTLOADER_SYSON = 0xF0, 0x02, 0x03
 
 
 class VirtualCrazyflieServer:
-    """Serve ``vehicle`` (a VirtualCrazyflie or the stand-in) over CRTP/UDP. Use as a context manager.
+    """Serve ``vehicle`` over CRTP/UDP. Use as a context manager.
 
     ``downlink_pps`` / ``tx_queue`` default to the vehicle's ``sim.radio_downlink_pps`` and
-    ``sim.radio_tx_queue`` (the stock values for a vehicle without a config).
+    ``sim.radio_tx_queue``.
     """
 
     def __init__(
         self,
-        vehicle: Any,
+        vehicle: Vehicle,
         *,
         host: str = "127.0.0.1",
         port: int = DEFAULT_PORT,
@@ -105,10 +106,10 @@ class VirtualCrazyflieServer:
         self.packets_out = 0
         self.dropped = 0
         self._was_airborne = False
-        sc = getattr(getattr(vehicle, "cfg", None), "sim", None) or SimConfig()
+        sim_cfg = vehicle.cfg.sim
         self.downlink = Downlink(
-            sc.radio_downlink_pps if downlink_pps is None else downlink_pps,
-            sc.radio_tx_queue if tx_queue is None else tx_queue,
+            sim_cfg.radio_downlink_pps if downlink_pps is None else downlink_pps,
+            sim_cfg.radio_tx_queue if tx_queue is None else tx_queue,
             self._transmit,
         )
 
@@ -164,7 +165,7 @@ class VirtualCrazyflieServer:
             return
         self.out_dir.mkdir(parents=True, exist_ok=True)
         with self._lock:
-            render_ink(self.vehicle, self.out_dir / "ink.png")
+            self.vehicle.render_png(self.out_dir / "ink.png")
         self.record.save(self.out_dir / "commands.jsonl")
 
     def wait_for(self, predicate, timeout_s: float) -> bool:  # noqa: ANN001
@@ -182,8 +183,7 @@ class VirtualCrazyflieServer:
 
         A drone drawing with its stylus on the board counts as airborne: its motors hold it up.
         """
-        status = str(getattr(self.vehicle, "status", ""))
-        if status.startswith(("crashed", "landed")):
+        if self.vehicle.status.startswith(("crashed", "landed")):
             return False
         return float(self.vehicle.true_state()[2]) > self.ground_z + AIRBORNE_M
 
@@ -319,11 +319,9 @@ class VirtualCrazyflieServer:
             self.reboot()
 
     def reboot(self) -> None:
-        """The drone restarts: the vehicle reboots (if it can) and its log blocks are gone."""
+        """The drone restarts: the vehicle reboots and its log blocks are gone."""
         with self._lock:
-            fn = getattr(self.vehicle, "reboot", None)
-            if fn is not None:
-                fn()
+            self.vehicle.reboot()
             self.log.blocks.clear()
 
     def _platform(self, ch: int, data: bytes) -> None:

@@ -13,14 +13,16 @@ import math
 import struct
 import zlib
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from magnasketch.board import BoardPose
 from magnasketch.firmware.params import PARAM_SPECS
-from magnasketch.firmware.supervisor import AUTO_ARM, CAN_BE_ARMED, CAN_FLY, IS_ARMED, IS_FLYING
 from magnasketch.model.attitude import euler_deg_xyzw
+
+if TYPE_CHECKING:
+    from magnasketch.firmware.interface import Vehicle
 
 LOG_FLOAT, LOG_UINT16, LOG_UINT8, LOG_FP16 = 0x07, 0x02, 0x01, 0x08
 LOG_PACK = {0x01: "<B", 0x02: "<H", 0x03: "<L", 0x04: "<b", 0x05: "<h", 0x06: "<i",
@@ -81,19 +83,8 @@ PARAM_VARS: list[ParamVar] = [
 ]
 """The firmware's parameters, then ``sim.virtual`` (1: the drone is the simulator)."""
 
-STANDIN_SUPERVISOR_INFO = CAN_BE_ARMED | IS_ARMED | AUTO_ARM | CAN_FLY
-"""``supervisor.info`` of a vehicle without a supervisor (a test double), on the ground;
-``is flying`` is added while it is airborne."""
 LH_STATUS_DEFAULT, LH_BS_ACTIVE_DEFAULT = 2, 0b11
 """Lighthouse deck status (2: estimating) and active base stations when the vehicle reports none."""
-
-
-def supervisor_info(vehicle: Any, airborne: bool) -> int:
-    """``supervisor.info`` of ``vehicle`` (a fixed "ready" value if it has no supervisor)."""
-    fn = getattr(vehicle, "supervisor_info", None)
-    if fn is not None:
-        return int(fn())
-    return STANDIN_SUPERVISOR_INFO | (IS_FLYING if airborne else 0)
 
 
 CMD_TOC_ITEM_V2, CMD_TOC_INFO_V2 = 2, 3
@@ -135,7 +126,7 @@ def pack_value(pack: str, value: float) -> bytes:
     return struct.pack(pack, min(max(v, lo), hi))
 
 
-def log_values(vehicle: Any, board: BoardPose, airborne: bool) -> dict[str, float]:
+def log_values(vehicle: Vehicle, board: BoardPose, airborne: bool) -> dict[str, float]:
     """Every log variable's current value, world frame (as a real drone would report it)."""
     e = vehicle.estimate()
     pos_b = np.array([e["stateEstimate.x"], e["stateEstimate.y"], e["stateEstimate.z"]])
@@ -158,14 +149,14 @@ def log_values(vehicle: Any, board: BoardPose, airborne: bool) -> dict[str, floa
         out[f"kalman.var{a}"] = e.get(f"kalman.var{a}", out[f"kalman.varP{a}"])
     out["lighthouse.status"] = e.get("lighthouse.status", LH_STATUS_DEFAULT)
     out["lighthouse.bsActive"] = e.get("lighthouse.bsActive", LH_BS_ACTIVE_DEFAULT)
-    out["supervisor.info"] = supervisor_info(vehicle, airborne)
+    out["supervisor.info"] = vehicle.supervisor_info()
     out.update(_truth(vehicle, board))
     for i in range(4):
         out[f"motor.m{i + 1}"] = motors[i]
     return {k: float(v) for k, v in out.items()}
 
 
-def _truth(vehicle: Any, board: BoardPose) -> dict[str, float]:
+def _truth(vehicle: Vehicle, board: BoardPose) -> dict[str, float]:
     """The ``sim.*`` values, world frame: stylus tip, normal force, inking, true pose."""
     c = vehicle.contact()
     tip = board.pos_to_world(np.asarray(c["tip"], float))

@@ -5,7 +5,7 @@ Board frame: origin at the board centre, x right, y up, metres.
 ``load_drawing(spec, cfg, **options)`` recognises the input (svg.py: any SVG through vpype and
 svgelements after a safety pre-scan; raster.py + skelgraph.py: PNG/JPEG skeleton graph; text.py:
 Hershey single-stroke text or the paper's skeleton route; points.py: the paper's x,y point lists;
-shapes.py: parametric test shapes), then board.py fits it (y-down inputs flipped, rotation,
+shapes.py: parametric test shapes), then placement.py fits it (y-down inputs flipped, rotation,
 contain/shrink/none), ordering.py merges touching strokes and orders them (greedy + 2-opt +
 Or-opt with stroke reversal, from the start point), and the result is a :class:`Drawing`.
 strokes_svg.py writes and reads strokes.svg (board mm, order kept); preview.py draws the PNG.

@@ -166,7 +166,7 @@ def _kind(spec: str) -> tuple[str, Path | str]:
 def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawing, list[str]]:
     """Like :func:`load_drawing`, also returning notes for the user (skipped text, missing
     glyphs, shapes scaled to fit)."""
-    from magnasketch.drawing import board, geometry, ordering
+    from magnasketch.drawing import geometry, ordering, placement
 
     o = DrawOptions.from_config(cfg, **options)
     notes: list[str] = []
@@ -229,7 +229,7 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
     strokes = geometry.clean_strokes(raw, what, o.max_abs_coordinate)
     if not strokes:
         raise UserError(f"{what} has nothing to draw")
-    strokes = board.fit_to_board(
+    strokes = placement.fit_to_board(
         strokes,
         o.board_size_m,
         o.margin_m,

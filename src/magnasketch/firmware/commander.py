@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from magnasketch.firmware.planner import IDLE, Planner
+from magnasketch.firmware.hl_planner import IDLE, Planner
 
 PRIO_DISABLE, PRIO_HIGHLEVEL, PRIO_CRTP = 0, 1, 2
 WDT_STABILIZE_S = 0.5

@@ -1,7 +1,12 @@
-"""What the radio reaches on the virtual Crazyflie: setpoints, high-level commands, supervisor
-requests and parameters.
+"""The virtual Crazyflie's interface: the :class:`Vehicle` contract, and :class:`RadioInterface`,
+what the radio reaches on it (setpoints, high-level commands, supervisor requests, parameters).
 
-A mixin of :class:`magnasketch.sim.vehicle.VirtualCrazyflie` (it uses the vehicle's commander,
+:class:`Vehicle` is every call the CRTP server (:mod:`magnasketch.crtp.server`) and the in-process
+backend (:mod:`magnasketch.flight.simbackend`) make on a simulated drone;
+:class:`magnasketch.sim.vehicle.VirtualCrazyflie` implements it (the kinematic test double in
+``tests/doubles/standin.py`` too).
+
+:class:`RadioInterface` is a mixin of the VirtualCrazyflie (it uses the vehicle's commander,
 supervisor, parameter table and controllers). Setpoints and high-level commands travel through the
 simulated radio (:class:`magnasketch.sim.transport.Radio`) and take effect when they arrive;
 supervisor requests and parameters act at once. Board frame, SI units.
@@ -16,22 +21,119 @@ from __future__ import annotations
 import errno
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from magnasketch.firmware.commander import FULL_STATE, NULL, POSITION, Commander, Setpoint
+from magnasketch.firmware.hl_planner import FLYING, LANDING
 from magnasketch.firmware.params import ParamTable, mellinger_gains_from
-from magnasketch.firmware.planner import FLYING, LANDING
 from magnasketch.firmware.supervisor import HL_ACTIVE, HL_DISABLED, HL_FINISHED, Supervisor
 
 if TYPE_CHECKING:
+    from magnasketch.config import Config
     from magnasketch.firmware.pid import PositionController
     from magnasketch.sim.sensors import LighthouseEstimator
     from magnasketch.sim.transport import Radio
 
 CONTROLLERS = {"pid": 1, "mellinger": 2}
 """``stabilizer.controller`` values."""
+
+
+class Vehicle(Protocol):
+    """A simulated Crazyflie as the CRTP server and the in-process backend drive it. Board frame
+    (x right, y up, z up, m), SI units; the quaternion of a setpoint is scalar last."""
+
+    cfg: Config
+    status: str
+    """How it is: starts with "crashed" after a crash, "landed" where the vehicle tells."""
+    param_table: ParamTable
+    """The firmware parameters: values, defaults and stored values (write with set_param)."""
+
+    @property
+    def t(self) -> float:
+        """Simulation time (s)."""
+
+    def advance(self, dt_s: float) -> None:
+        """Run the vehicle for ``dt_s`` seconds of simulated time."""
+
+    # ----- commander inputs -----
+    def setpoint_full_state(self, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray,
+                            quat_xyzw: np.ndarray, rates_radps: np.ndarray) -> None:  # fmt: skip
+        """A streamed full-state setpoint (m, m/s, m/s^2, quaternion, rad/s)."""
+
+    def setpoint_position(self, x: float, y: float, z: float, yaw_deg: float) -> None:
+        """A streamed position setpoint (m, deg)."""
+
+    def setpoint_stop(self) -> None:
+        """Motors off now."""
+
+    def notify_setpoint_stop(self, remain_valid_ms: float = 0.0) -> None:
+        """Streaming ends: priority goes back to the high-level commander."""
+
+    def hl_takeoff(self, height_m: float, duration_s: float, yaw_rad: float | None = 0.0) -> int:
+        """High-level take-off to the absolute height ``height_m`` (None yaw: keep it); the
+        firmware's answer (0, or an errno)."""
+
+    def hl_land(self, height_m: float, duration_s: float, yaw_rad: float | None = 0.0) -> int:
+        """High-level landing to the absolute height ``height_m``, then motors off."""
+
+    def hl_go_to(self, x: float, y: float, z: float, yaw_rad: float, duration_s: float,
+                 relative: bool = False) -> int:  # fmt: skip
+        """High-level move to a point (m, rad, s), absolute or relative to the current one."""
+
+    def hl_start_trajectory(self, pieces: list[tuple[float, np.ndarray]]) -> int:
+        """Start an uploaded piecewise polynomial (durations in s, (4, 8) coefficients)."""
+
+    def hl_stop(self) -> int:
+        """High-level stop: motors off where the high-level commander has the priority."""
+
+    # ----- supervisor -----
+    def arm(self, do_arm: bool) -> bool:
+        """An arming (True) or disarming request; False if refused."""
+
+    def crash_recovery(self) -> bool:
+        """A crash-recovery request; True if the drone is recovered."""
+
+    def emergency_stop(self) -> None:
+        """Motors off (and, with a supervisor, locked until a reboot)."""
+
+    def emergency_stop_watchdog(self) -> None:
+        """Refresh the emergency-stop watchdog."""
+
+    def supervisor_info(self) -> int:
+        """``supervisor.info``: the bits of :mod:`magnasketch.firmware.supervisor`."""
+
+    def reboot(self) -> None:
+        """Restart the firmware (parameters back to their defaults, then the stored values)."""
+
+    # ----- parameters -----
+    def set_param(self, name: str, value: float) -> None:
+        """Write a firmware parameter (KeyError for unknown names, ValueError out of range)."""
+
+    def get_param(self, name: str) -> float:
+        """A firmware parameter's value (KeyError for unknown names)."""
+
+    # ----- telemetry -----
+    def estimate(self) -> dict[str, float]:
+        """The onboard log variables: ``stateEstimate.*``, ``kalman.*``, ``lighthouse.*``,
+        ``pm.vbat`` (m, m/s, quaternion, m^2, V)."""
+
+    def motors(self) -> np.ndarray:
+        """(4,) motor commands in [0, 1] (M1..M4)."""
+
+    def true_state(self) -> np.ndarray:
+        """(13,) true state [r, q (scalar first), v, w]."""
+
+    def contact(self) -> dict[str, object]:
+        """``tip`` (x, y, z) of the stylus (m), ``normal_force_N``, ``inking`` (bool)."""
+
+    def log_row(self, mode: str) -> list[float]:
+        """One :data:`magnasketch.flightlog.FLIGHTLOG_HEADER` row for the current instant."""
+
+    def render_png(self, path: str | Path) -> None:
+        """Write the ink on the board as a PNG."""
 
 
 class RadioInterface:
@@ -44,7 +146,7 @@ class RadioInterface:
     poscon: PositionController
     estimator: LighthouseEstimator
     controller: str
-    mel_g: np.ndarray
+    mel_gains: np.ndarray
     t: float  # simulation time (s), a property of the vehicle
 
     def _reset_controllers(self) -> None:  # provided by the vehicle
@@ -54,14 +156,8 @@ class RadioInterface:
     def _send(self, fn: Callable[[], object], streamed: bool = False) -> None:
         self.radio.send(self.t, fn, streamed)
 
-    def setpoint_full_state(
-        self,
-        pos: np.ndarray,
-        vel: np.ndarray,
-        acc: np.ndarray,
-        quat_xyzw: np.ndarray,
-        rates_radps: np.ndarray,
-    ) -> None:
+    def setpoint_full_state(self, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray,
+                            quat_xyzw: np.ndarray, rates_radps: np.ndarray) -> None:  # fmt: skip
         """A streamed full-state setpoint (values as decoded onboard, see quantize_full_state)."""
         sp = Setpoint(FULL_STATE, pos, vel, acc, quat=quat_xyzw, rates=rates_radps)
         self._send(lambda: self.commander.set_lowlevel(sp, self.t), streamed=True)
@@ -115,8 +211,9 @@ class RadioInterface:
         relative: bool = False,
     ) -> int:
         """High-level go_to (m, rad, s)."""
+        goal = np.array([x, y, z], float)
         return self._hl(
-            lambda: self.commander.planner.go_to(x, y, z, yaw_rad, duration_s, self.t, relative)
+            lambda: self.commander.planner.go_to(goal, yaw_rad, duration_s, self.t, relative)
         )
 
     def hl_start_trajectory(self, pieces: list[tuple[float, np.ndarray]]) -> int:
@@ -149,13 +246,13 @@ class RadioInterface:
 
     def supervisor_info(self) -> int:
         """``supervisor.info``: the supervisor bits and the high-level commander's."""
-        pl = self.commander.planner
+        planner = self.commander.planner
         bits = self.supervisor.info()
-        if pl.state in (FLYING, LANDING):
+        if planner.state in (FLYING, LANDING):
             bits |= HL_ACTIVE
-        if pl.trajectory_finished(self.t):
+        if planner.trajectory_finished(self.t):
             bits |= HL_FINISHED
-        if pl.disabled:
+        if planner.disabled:
             bits |= HL_DISABLED
         return bits
 
@@ -189,11 +286,13 @@ class RadioInterface:
 
     def _apply_params(self) -> None:
         """Make the controllers use the parameter table."""
-        v = self.param_table.values
-        self.controller = {i: n for n, i in CONTROLLERS.items()}[int(v["stabilizer.controller"])]
-        pc = self.poscon
-        pc.px.kp, pc.px.ki = v["posCtlPid.xKp"], v["posCtlPid.xKi"]
-        pc.py.kp, pc.py.ki = v["posCtlPid.yKp"], v["posCtlPid.yKi"]
-        pc.pz.kp, pc.pz.ki = v["posCtlPid.zKp"], v["posCtlPid.zKi"]
-        pc.thrust_base, pc.thrust_min = v["posCtlPid.thrustBase"], v["posCtlPid.thrustMin"]
-        self.mel_g[:] = mellinger_gains_from(v)
+        values = self.param_table.values
+        by_id = {i: name for name, i in CONTROLLERS.items()}
+        self.controller = by_id[int(values["stabilizer.controller"])]
+        pid = self.poscon
+        pid.px.kp, pid.px.ki = values["posCtlPid.xKp"], values["posCtlPid.xKi"]
+        pid.py.kp, pid.py.ki = values["posCtlPid.yKp"], values["posCtlPid.yKi"]
+        pid.pz.kp, pid.pz.ki = values["posCtlPid.zKp"], values["posCtlPid.zKi"]
+        pid.thrust_base = values["posCtlPid.thrustBase"]
+        pid.thrust_min = values["posCtlPid.thrustMin"]
+        self.mel_gains[:] = mellinger_gains_from(values)

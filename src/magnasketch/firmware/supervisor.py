@@ -203,21 +203,13 @@ class Supervisor:
     def info(self) -> int:
         """The supervisor part of ``supervisor.info`` (bits 0-7; the high-level bits are added by
         whoever knows the planner)."""
+        states = (
+            (self.can_arm, CAN_BE_ARMED), (self.armed, IS_ARMED), (self.auto_arm, AUTO_ARM),
+            (self.can_fly, CAN_FLY), (self.is_flying, IS_FLYING), (self.tumbled, IS_TUMBLED),
+            (self.locked, IS_LOCKED), (self.crashed, IS_CRASHED),
+        )  # fmt: skip
         bits = 0
-        if self.can_arm:
-            bits |= CAN_BE_ARMED
-        if self.armed:
-            bits |= IS_ARMED
-        if self.auto_arm:
-            bits |= AUTO_ARM
-        if self.can_fly:
-            bits |= CAN_FLY
-        if self.is_flying:
-            bits |= IS_FLYING
-        if self.tumbled:
-            bits |= IS_TUMBLED
-        if self.locked:
-            bits |= IS_LOCKED
-        if self.crashed:
-            bits |= IS_CRASHED
+        for on, bit in states:
+            if on:
+                bits |= bit
         return bits

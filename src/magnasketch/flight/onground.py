@@ -26,26 +26,26 @@ class GroundSteps:
 
     def _prepare(self) -> Telemetry:
         """Parameters, estimator, live checks, supervisor and arming; returns the start sample."""
-        b, fc, traj = self.backend, self.fc, self.traj
-        self._params.read(b, self.cfg)
+        backend, fc, traj = self.backend, self.fc, self.traj
+        self._params.read(backend, self.cfg)
         for w in self._params.warnings:
             self._event(f"warning: {w}")
         self._params_written = True
-        self._params.write(b)
+        self._params.write(backend)
         self.result.params = [f"{n} = {v:g}" for n, v in self._params.writes.items()]
-        b.set_param("commander.enHighLevel", 1)
-        tel = wait_estimator(b, self.cfg, self._tick, lambda: self._abort_reason is None)
+        backend.set_param("commander.enHighLevel", 1)
+        tel = wait_estimator(backend, self.cfg, self._tick, lambda: self._abort_reason is None)
         if self._abort_reason is not None:
             return tel
         tel = self._tick()
         self._start = tel.pos.copy()
         self._sp_yaw = yaw_xyzw(tel.quat_xyzw)
-        check_start(b.board.pos_to_world(tel.pos), tel.vbat, self.cfg)
-        check_trajectory(traj, self.cfg, b.board, b.board.pos_to_world(tel.pos))
+        check_start(backend.board.pos_to_world(tel.pos), tel.vbat, self.cfg)
+        check_trajectory(traj, self.cfg, backend.board, backend.board.pos_to_world(tel.pos))
         if fc.upload:  # on the ground: refuse what cannot be uploaded before taking off
             from magnasketch.flight import ppoly
 
-            if not b.can_upload() or b.board != BoardPose():
+            if not backend.can_upload() or backend.board != BoardPose():
                 raise UserError(
                     "uploading a trajectory is simulated only (built-in drone, board frame): "
                     "stream it (the default)"
@@ -58,29 +58,29 @@ class GroundSteps:
         """Refuse a drone the supervisor will not fly (re-sampled 0.5 s: it passes through short
         states while it checks itself), arm it where the firmware needs that, and wait until it
         can fly."""
-        b = self.backend
-        bits = b.supervisor_info()
+        backend = self.backend
+        bits = backend.supervisor_info()
         if bits is None:
             return  # firmware without a supervisor report: the take-off check still applies
-        t_end = b.clock() + SUPERVISOR_SETTLE_S
-        while supervisor_problem(bits) and b.clock() < t_end:
+        t_end = backend.clock() + SUPERVISOR_SETTLE_S
+        while supervisor_problem(bits) and backend.clock() < t_end:
             self._tick()
-            bits = b.supervisor_info() or 0
+            bits = backend.supervisor_info() or 0
         why = supervisor_problem(bits)
         if why:
             raise UserError(f"not taking off: {why}")
         if needs_arming(bits):
-            b.arm(True)
+            backend.arm(True)
             self._armed_here = True
-        t_end = b.clock() + 1.0
+        t_end = backend.clock() + 1.0
         while not ready_to_fly(bits):
-            if b.clock() > t_end:
+            if backend.clock() > t_end:
                 raise UserError(
                     f"the drone did not arm (supervisor.info = 0x{bits:04x}): check the battery "
                     "and that it stands level and still"
                 )
             self._tick()
-            bits = b.supervisor_info() or 0
+            bits = backend.supervisor_info() or 0
         if self._armed_here:
             self._event("armed")
 

@@ -100,12 +100,12 @@ class ParamPlan:
         """Read every parameter written or assumed; note gains that differ from the assumption."""
         self.found = {n: backend.get_param(n) for n in (*self.writes, *ASSUMED_GAINS)}
         self.warnings = []
-        sc = cfg.sim
+        sim_cfg = cfg.sim
         for name, (attr, i) in ASSUMED_GAINS.items():
             have = self.found.get(name)
             if have is None or name in self.writes:
                 continue
-            want = getattr(sc, attr)
+            want = getattr(sim_cfg, attr)
             want = float(want[i] if i >= 0 else want)
             if want == 0 and attr == "mel_mass_thrust":
                 continue  # 0 = matched to the motor curve in the simulator: nothing to compare

@@ -10,7 +10,6 @@ import json
 import math
 import signal
 import threading
-from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -112,17 +111,16 @@ def fly(
     cfg: Config,
     out_dir: str | Path,
     *,
-    controller: str | None = None,
-    on_event: Callable[[str], None] | None = None,
     strokes: list[np.ndarray] | None = None,
-    online: Any = None,
+    **sequence_kw: Any,
 ) -> FlightResult:
     """Fly ``traj`` and write the run folder. Ctrl-C (SIGINT) makes the drone lift off and land.
-    ``online``: an :class:`~magnasketch.flight.online.OnlineCorrection` for the drawing rows."""
+    ``strokes``: the intended drawing for the metrics (default: the trajectory's pen-down part);
+    ``sequence_kw``: :class:`FlightSequence`'s keywords (``controller``, ``on_event``, ``online``:
+    an :class:`~magnasketch.flight.online.OnlineCorrection` for the drawing rows)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    seq = FlightSequence(backend, traj, cfg, out / "log.csv", controller=controller,
-                         on_event=on_event, online=online)  # fmt: skip
+    seq = FlightSequence(backend, traj, cfg, out / "log.csv", **sequence_kw)
     old = None
     if threading.current_thread() is threading.main_thread():
 

@@ -18,6 +18,7 @@ from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.flight.backend import Telemetry
 from magnasketch.flight.preflight import positioning_ok
+from magnasketch.model.attitude import normalized, tilt_deg
 from magnasketch.trajectory import Trajectory
 
 INT16_LIMIT = 32.767
@@ -59,14 +60,6 @@ class FlightPlan:
         ]
 
 
-def tilt_deg(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Angle between body z and world z (deg) for (N, 4) scalar-first quaternions."""
-    q = np.asarray(quat_wxyz, float)
-    n = np.linalg.norm(q, axis=1)
-    qx, qy = q[:, 1] / n, q[:, 2] / n
-    return np.degrees(np.arccos(np.clip(1.0 - 2.0 * (qx**2 + qy**2), -1.0, 1.0)))
-
-
 def check_trajectory(
     traj: Trajectory, cfg: Config, board: BoardPose, start_world_m: np.ndarray | None = None
 ) -> FlightPlan:
@@ -106,7 +99,7 @@ def check_trajectory(
     acc_tilt = np.degrees(
         np.arctan2(np.linalg.norm(thrust_dir[:, :2], axis=1), np.maximum(thrust_dir[:, 2], 1e-9))
     )
-    tilt = np.maximum(tilt_deg(traj.quat), acc_tilt)
+    tilt = np.maximum(tilt_deg(normalized(traj.quat)), acc_tilt)
     if float(tilt.max()) > fc.max_tilt_deg:
         i = int(np.argmax(tilt))
         raise UserError(

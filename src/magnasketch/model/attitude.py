@@ -1,8 +1,11 @@
 """Quaternion helpers (scalar first, body->world unless the name says xyzw).
 
 The error-state map (``compose``, ``difference``) is in :mod:`magnasketch.model.errorstate`. The
-array functions are plain numpy; ``yaw_wxyz``, ``yaw_xyzw`` and ``euler_deg_xyzw`` take one real
-quaternion and return Python floats.
+array functions are plain numpy and expect unit quaternions (:func:`normalized` makes them so);
+``yaw_wxyz``, ``yaw_xyzw`` and ``euler_deg_xyzw`` take one real quaternion and return Python
+floats. Euler angles are ZYX (roll about x, pitch about y, yaw about z, standard signs). The
+firmware's numba loop has its own copy of the Euler formulas
+(:func:`magnasketch.firmware.stabilizer.euler_legacy_deg`).
 """
 
 from __future__ import annotations
@@ -44,13 +47,50 @@ def yaw_xyzw(q: np.ndarray) -> float:
     return yaw_wxyz((w, x, y, z))
 
 
+def normalized(q: np.ndarray) -> np.ndarray:
+    """Quaternions (..., 4) scaled to unit length."""
+    q = np.asarray(q, float)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def euler_deg(q: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (deg) (..., 3) of unit scalar-first quaternions (..., 4)."""
+    q = np.asarray(q, float)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(q.shape[:-1] + (3,))
+    out[..., 0] = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    out[..., 1] = np.arcsin(np.minimum(np.maximum(2 * (w * y - z * x), -1.0), 1.0))
+    out[..., 2] = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.degrees(out, out=out)
+
+
 def euler_deg_xyzw(q: np.ndarray) -> tuple[float, float, float]:
-    """Roll, pitch, yaw (deg, ZYX, standard signs) of one scalar-last quaternion [x, y, z, w]."""
-    x, y, z, w = (float(v) for v in q)
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = yaw_wxyz((w, x, y, z))
-    return math.degrees(roll), math.degrees(pitch), math.degrees(yaw)
+    """Roll, pitch, yaw (deg) of one unit scalar-last quaternion [x, y, z, w]."""
+    x, y, z, w = q
+    roll, pitch, yaw = euler_deg(np.array([w, x, y, z], float))
+    return float(roll), float(pitch), float(yaw)
+
+
+def euler_deg_to_quat(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (deg, (N,) each) -> (N, 4) unit quaternions, scalar first."""
+    r, p, y = (np.radians(np.asarray(a, float)) / 2 for a in (roll, pitch, yaw))
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.column_stack(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
+
+
+def tilt_deg(q: np.ndarray) -> np.ndarray:
+    """Angle (deg) between body z and world z, shape (...), of unit scalar-first quaternions
+    (..., 4)."""
+    q = np.asarray(q, float)
+    qx, qy = q[..., 1], q[..., 2]
+    return np.degrees(np.arccos(np.minimum(np.maximum(1.0 - 2.0 * (qx**2 + qy**2), -1.0), 1.0)))
 
 
 def rotation_matrices(q: np.ndarray) -> np.ndarray:

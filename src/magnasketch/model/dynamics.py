@@ -33,8 +33,34 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from magnasketch.model import params as P
 from magnasketch.model.attitude import to_body, to_world
+from magnasketch.model.params import (
+    ARM,
+    BOARD_Z,
+    CONTACT,
+    DRAG,
+    GRAV,
+    JXX,
+    JYY,
+    JZZ,
+    KHARD,
+    KM,
+    KR,
+    KT,
+    KV,
+    MAG_D,
+    MAG_F0,
+    MASS,
+    MU,
+    PAPER_FRIC,
+    PAPER_FZ,
+    TIPX,
+    TIPY,
+    TIPZ,
+    TRAVEL_R,
+    TRAVEL_V,
+    VSMOOTH,
+)
 
 
 @njit(cache=True)
@@ -64,29 +90,29 @@ def contact_info(x: np.ndarray, p: np.ndarray) -> np.ndarray:
     contact force on the drone (world frame, N)."""
     out = np.zeros(8, dtype=x.dtype)
     q = x[3:7]
-    tx, ty, tz = rotate(q, p[P.TIPX], p[P.TIPY], p[P.TIPZ])
+    tx, ty, tz = rotate(q, p[TIPX], p[TIPY], p[TIPZ])
     px, py, pz = x[0] + tx, x[1] + ty, x[2] + tz
-    mode = int(p[P.CONTACT])
+    mode = int(p[CONTACT])
     if mode == 1:
         out[0], out[1], out[2] = px, py, pz
-        out[4] = pz - p[P.BOARD_Z]
-        out[7] = -p[P.PAPER_FZ]
+        out[4] = pz - p[BOARD_Z]
+        out[7] = -p[PAPER_FZ]
         for i in range(3):
             vi = x[7 + i]
             mag = vi if vi.real > 1e-6 else (-vi if vi.real < -1e-6 else 1e-6 + 0 * vi)
             sgn = 1.0 if vi.real > 0 else (-1.0 if vi.real < 0 else 0.0)
-            out[5 + i] = out[5 + i] - p[P.PAPER_FRIC] * sgn * mag
+            out[5 + i] = out[5 + i] - p[PAPER_FRIC] * sgn * mag
         return out
     if mode == 0:
         out[0], out[1], out[2] = px, py, pz
-        out[4] = pz - p[P.BOARD_Z]
+        out[4] = pz - p[BOARD_Z]
         return out
-    kv, e, f0 = p[P.KV], p[P.TRAVEL_V], p[P.MAG_F0]
-    g0 = pz - p[P.BOARD_Z]
+    kv, e, f0 = p[KV], p[TRAVEL_V], p[MAG_F0]
+    g0 = pz - p[BOARD_Z]
     smax = f0 / kv if f0 / kv < e else e
     if g0.real >= smax:
         gap = g0 - smax
-        d = p[P.MAG_D]
+        d = p[MAG_D]
         pull = f0 * (d / (d + gap)) ** 2
         out[0], out[1], out[2] = px, py, pz - smax
         out[4] = gap
@@ -96,25 +122,25 @@ def contact_info(x: np.ndarray, p: np.ndarray) -> np.ndarray:
         c = -g0
         fz = kv * c
         if c.real > e:
-            fz = fz + p[P.KHARD] * (c - e)
+            fz = fz + p[KHARD] * (c - e)
         normal = fz + f0
     else:
         fz = -kv * g0
         normal = f0 - kv * g0
     # tip velocity (world) = v + R (w x tip)
     wx, wy, wz = x[10], x[11], x[12]
-    cx = wy * p[P.TIPZ] - wz * p[P.TIPY]
-    cy = wz * p[P.TIPX] - wx * p[P.TIPZ]
-    cz = wx * p[P.TIPY] - wy * p[P.TIPX]
+    cx = wy * p[TIPZ] - wz * p[TIPY]
+    cy = wz * p[TIPX] - wx * p[TIPZ]
+    cz = wx * p[TIPY] - wy * p[TIPX]
     rx, ry, _ = rotate(q, cx, cy, cz)
     vtx, vty = x[7] + rx, x[8] + ry
-    scale = p[P.MU] * normal / np.sqrt(vtx * vtx + vty * vty + p[P.VSMOOTH] ** 2)
+    scale = p[MU] * normal / np.sqrt(vtx * vtx + vty * vty + p[VSMOOTH] ** 2)
     ffx, ffy = -scale * vtx, -scale * vty
-    dx, dy = ffx / p[P.KR], ffy / p[P.KR]
+    dx, dy = ffx / p[KR], ffy / p[KR]
     dn = np.sqrt(dx * dx + dy * dy + 1e-30)
-    if dn.real > p[P.TRAVEL_R]:
-        dx, dy = dx * p[P.TRAVEL_R] / dn, dy * p[P.TRAVEL_R] / dn
-    out[0], out[1], out[2] = px + dx, py + dy, p[P.BOARD_Z]
+    if dn.real > p[TRAVEL_R]:
+        dx, dy = dx * p[TRAVEL_R] / dn, dy * p[TRAVEL_R] / dn
+    out[0], out[1], out[2] = px + dx, py + dy, p[BOARD_Z]
     out[3] = normal
     out[5], out[6], out[7] = ffx, ffy, fz
     return out
@@ -127,8 +153,8 @@ def state_derivative(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
     q = x[3:7]
     qw, qx, qy, qz = q[0], q[1], q[2], q[3]
     wx, wy, wz = x[10], x[11], x[12]
-    kt, km, arm = p[P.KT], p[P.KM], p[P.ARM]
-    m = p[P.MASS]
+    kt, km, arm = p[KT], p[KM], p[ARM]
+    m = p[MASS]
     c = contact_info(x, p)
     thrust = kt * (u[0] + u[1] + u[2] + u[3])
     fx, fy, fz = rotate(q, 0.0 * thrust, 0.0 * thrust, thrust)
@@ -137,24 +163,24 @@ def state_derivative(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
     xd[4] = 0.5 * (qw * wx + qy * wz - qz * wy)
     xd[5] = 0.5 * (qw * wy + qz * wx - qx * wz)
     xd[6] = 0.5 * (qw * wz + qx * wy - qy * wx)
-    if p[P.DRAG] != 0.0:
+    if p[DRAG] != 0.0:
         sw = 0.0 * thrust  # sum of sqrt(thrust_i): the total rotor speed times sqrt(k_eta)
         for i in range(4):
             if u[i].real > 0:
                 sw = sw + np.sqrt(kt * u[i])
         bvx, bvy, _ = rotate_t(q, x[7], x[8], x[9])
-        dx_, dy_, dz_ = rotate(q, -p[P.DRAG] * sw * bvx, -p[P.DRAG] * sw * bvy, 0.0 * sw)
+        dx_, dy_, dz_ = rotate(q, -p[DRAG] * sw * bvx, -p[DRAG] * sw * bvy, 0.0 * sw)
         fx, fy, fz = fx + dx_, fy + dy_, fz + dz_
     xd[7] = (fx + c[5]) / m
     xd[8] = (fy + c[6]) / m
-    xd[9] = (fz + c[7]) / m - p[P.GRAV]
+    xd[9] = (fz + c[7]) / m - p[GRAV]
     # contact torque about the CoM, body frame: tip x (R' F)
     bx, by, bz = rotate_t(q, c[5], c[6], c[7])
-    tx, ty, tz = p[P.TIPX], p[P.TIPY], p[P.TIPZ]
+    tx, ty, tz = p[TIPX], p[TIPY], p[TIPZ]
     tau_x = arm * kt * (-u[0] - u[1] + u[2] + u[3]) + (ty * bz - tz * by)
     tau_y = arm * kt * (-u[0] + u[1] + u[2] - u[3]) + (tz * bx - tx * bz)
     tau_z = km * (-u[0] + u[1] - u[2] + u[3]) + (tx * by - ty * bx)
-    jx, jy, jz = p[P.JXX], p[P.JYY], p[P.JZZ]
+    jx, jy, jz = p[JXX], p[JYY], p[JZZ]
     xd[10] = (tau_x - (jz - jy) * wy * wz) / jx
     xd[11] = (tau_y - (jx - jz) * wz * wx) / jy
     xd[12] = (tau_z - (jy - jx) * wx * wy) / jz
@@ -202,7 +228,7 @@ def rotor_drag_equal(
     sw = 2.0 * np.sqrt(np.maximum(thrust_N, 0.0))  # sum of sqrt(thrust_i), equal rotors
     vb = to_body(q, v)
     vb[:, 2] = 0.0
-    return -p[P.DRAG] * sw[:, None] * to_world(q, vb)
+    return -p[DRAG] * sw[:, None] * to_world(q, vb)
 
 
 @njit(cache=True)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from magnasketch.config.model import ModelParams
-from magnasketch.model import params as P
 from magnasketch.model.dynamics import contact_info
+from magnasketch.model.params import GRAV, KT, MASS, pack
 
 
 def hover(
@@ -14,12 +14,12 @@ def hover(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(x_eq (13,), u_eq (4,)): level, at rest, at height ``z`` (m, state frame); equal motor
     commands balancing gravity and the contact force there (the magnet pull in free air)."""
-    p = P.pack(m)
+    p = pack(m)
     x = np.zeros(13)
     x[0], x[1], x[2] = xy[0], xy[1], z
     x[3] = 1.0
     fz = contact_info(x, p)[7]
-    u = (p[P.MASS] * p[P.GRAV] - fz) / (4 * p[P.KT])
+    u = (p[MASS] * p[GRAV] - fz) / (4 * p[KT])
     return x, np.full(4, u)
 
 

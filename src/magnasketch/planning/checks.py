@@ -47,8 +47,8 @@ def planning_settings(cfg: Config, **overrides: Any) -> PlanningConfig:
     if given:
         p = dataclasses.replace(p, **given)
     check_settings(p)
-    travel = getattr(cfg.model, "arm_travel_vertical_m", None)
-    if travel is not None and cfg.model.contact == "compliant" and p.preload_m >= travel:
+    travel = cfg.model.arm_travel_vertical_m
+    if cfg.model.contact == "compliant" and p.preload_m >= travel:
         raise UserError(
             f"planning.preload_m {p.preload_m:g} m is at or beyond the stylus arm's travel "
             f"({travel:g} m): the arm would press on its end stop; use a smaller preload"

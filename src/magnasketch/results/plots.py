@@ -14,6 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+from magnasketch.model.attitude import euler_deg, normalized
 from magnasketch.reference import Reference
 from magnasketch.results.flight_plots import (  # noqa: F401  (re-exported)
     flight_figures,
@@ -23,13 +24,7 @@ from magnasketch.results.flight_plots import (  # noqa: F401  (re-exported)
     plot_metrics_table,
     plot_z_and_force,
 )
-from magnasketch.results.plotting import (
-    AXIS_COLORS,
-    REF_STYLE,
-    interp_rows,
-    new_figure,
-    quat_to_euler_deg,
-)
+from magnasketch.results.plotting import AXIS_COLORS, REF_STYLE, interp_rows, new_figure
 from magnasketch.trajectory import Trajectory
 
 
@@ -179,7 +174,7 @@ def trajectory_figures(
     figs["position"] = plot_history(t, traj.pos, ref_t=rt, ref_values=rv, title="Position")
     rt, rv = _ref_on(ref, "euler")
     figs["orientation"] = plot_history(
-        t, quat_to_euler_deg(traj.quat), ref_t=rt, ref_values=rv,
+        t, euler_deg(normalized(traj.quat)), ref_t=rt, ref_values=rv,
         labels=("roll", "pitch", "yaw"), unit="deg", title="Orientation (ZYX Euler angles)",
     )  # fmt: skip
     rt, rv = _ref_on(ref, "vel")

@@ -32,13 +32,3 @@ def interp_rows(t_new: np.ndarray, t: np.ndarray, values: np.ndarray) -> np.ndar
         return np.interp(t_new, t, values)
     return np.column_stack([np.interp(t_new, t, values[:, j]) for j in range(values.shape[1])])
 
-
-def quat_to_euler_deg(q: np.ndarray) -> np.ndarray:
-    """(N, 4) quaternions, scalar first -> (N, 3) roll, pitch, yaw (deg), ZYX convention."""
-    q = np.asarray(q, float)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.degrees(np.column_stack([roll, pitch, yaw]))

@@ -17,38 +17,10 @@ import numpy as np
 
 from magnasketch.fileio import atomic_write_text
 from magnasketch.flightlog import MODES, FlightLog
+from magnasketch.model.attitude import euler_deg_to_quat, normalized, rotation_matrices
 from magnasketch.results.settings import DEFAULT_RESULTS, ResultsConfig
 
 DRAW_MODE = MODES.index("draw")
-
-
-def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
-    """(N, 4) unit quaternions, scalar first (body to world) -> (N, 3, 3) rotation matrices."""
-    q = np.asarray(q, float)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        axis=1,
-    )
-
-
-def euler_deg_to_quat(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles (deg) -> (N, 4) quaternions, scalar first."""
-    r, p, y = (np.radians(np.asarray(a, float)) / 2 for a in (roll, pitch, yaw))
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.column_stack(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )
 
 
 def _tf(rot: np.ndarray | None = None, trans: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
@@ -180,7 +152,7 @@ def replay_html(
     fps = (nf - 1) / duration if duration > 0 else cfg.replay_fps
     ft = np.linspace(t[0], t[-1], nf)
     idx = np.clip(np.searchsorted(t, ft), 0, n - 1)
-    rot = quat_to_rotmat(quat[idx])
+    rot = rotation_matrices(normalized(quat[idx]))
     body = pos[idx] + [0.0, 0.0, cfg.stylus_length_m]
     anim = Animation(default_framerate=fps)
     for k in range(nf):

@@ -3,26 +3,26 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from magnasketch.config import Config
 
+if TYPE_CHECKING:
+    from magnasketch.firmware.interface import Vehicle
 
-def render_ink(vehicle: Any, path: Path) -> bool:
-    """Write a virtual drone's ink image (VirtualCrazyflie: ``board.render_png``)."""
-    for obj in (vehicle, getattr(vehicle, "board", None)):
-        if obj is not None and hasattr(obj, "render_png"):
-            obj.render_png(path)
-            return True
-    return False
+
+def render_ink(vehicle: Vehicle, path: Path) -> bool:
+    """Write a virtual drone's ink image (its ``render_png``); True (a virtual drone has one)."""
+    vehicle.render_png(path)
+    return True
 
 
 def ink_from_log(log_path: Path, cfg: Config, png: Path) -> bool:
     """Draw the ink from a log's stylus-tip samples (rows with ink = 1), as the board would."""
     from magnasketch.flightlog import read_flight_log
-    from magnasketch.sim.board import InkBoard
+    from magnasketch.sim.inkboard import InkBoard
 
     log = read_flight_log(log_path)
     ink = log.col("ink")
@@ -30,9 +30,7 @@ def ink_from_log(log_path: Path, cfg: Config, png: Path) -> bool:
     ok = np.isfinite(ink) & np.all(np.isfinite(xy), axis=1)
     if not ok.any():
         return False
-    b, sc = cfg.board, cfg.sim
-    board = InkBoard((-b.width_m / 2, b.width_m / 2, -b.height_m / 2, b.height_m / 2),
-                     sc.ink_resolution_m, sc.ink_width_m, sc.ink_gap_m)  # fmt: skip
+    board = InkBoard.for_config(cfg)
     gap = np.where(ink[ok] > 0.5, 0.0, 1.0)
     board.add(xy[ok, 0], xy[ok, 1], gap)
     board.render_png(png)

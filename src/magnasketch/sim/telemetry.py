@@ -11,9 +11,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from magnasketch.firmware import stabilizer as S
+from magnasketch.firmware.stabilizer import O_GAP, O_NORMAL, O_TIPX, O_TIPY, euler_legacy_deg
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES
-from magnasketch.model.attitude import yaw_wxyz
+from magnasketch.model import attitude
 
 if TYPE_CHECKING:
     from magnasketch.config import Config
@@ -21,11 +21,11 @@ if TYPE_CHECKING:
     from magnasketch.sim.sensors import LighthouseEstimator
 
 
-class Telemetry:
+class VehicleTelemetry:
     """Estimate, motors, truth, contact and log rows."""
 
     x: np.ndarray
-    p: np.ndarray
+    plant: np.ndarray
     pwm: np.ndarray
     cfg: Config
     sp: Setpoint
@@ -36,25 +36,24 @@ class Telemetry:
     t: float  # simulation time (s), a property of the vehicle
 
     def _yaw_true(self) -> float:
-        return yaw_wxyz(self.x[3:7])
+        return attitude.yaw_wxyz(self.x[3:7])
 
     def tilt_deg(self) -> float:
         """Angle between body z and world z (deg)."""
-        w, x, y, z = self.x[3:7]
-        c = 1 - 2 * (x * x + y * y)
-        return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+        return float(attitude.tilt_deg(self.x[3:7]))
 
     def euler_deg(self) -> tuple[float, float, float]:
         """True roll, pitch, yaw (deg, ZYX, standard signs)."""
-        e = S.euler_legacy_deg(self.x[3:7])
-        return float(e[0]), float(-e[1]), float(e[2])
+        roll, legacy_pitch, yaw = euler_legacy_deg(self.x[3:7])  # the firmware's numba copy: fast
+        return float(roll), float(-legacy_pitch), float(yaw)
 
     @property
     def vbat(self) -> float:
         """Battery voltage (V): slow discharge while flying plus a drop with the load."""
-        sc = self.cfg.sim
+        sim_cfg = self.cfg.sim
         load = float(self.pwm.mean()) / 65535.0
-        return sc.battery_full_V - sc.battery_sag_Vps * self._motor_on_s - sc.battery_load_V * load
+        return (sim_cfg.battery_full_V - sim_cfg.battery_sag_Vps * self._motor_on_s
+                - sim_cfg.battery_load_V * load)  # fmt: skip
 
     def estimate(self) -> dict[str, float]:
         """The onboard estimate as logged by the firmware: ``stateEstimate.*`` (m, m/s,
@@ -97,17 +96,17 @@ class Telemetry:
     def _contact_now(self) -> np.ndarray:
         from magnasketch.model.dynamics import contact_info
 
-        c = contact_info(self.x, self.p)
+        c = contact_info(self.x, self.plant)
         return np.array([c[0], c[1], c[4], c[3]])
 
     def contact(self) -> dict[str, object]:
         """Stylus tip (board frame, m; z on the board when touching), normal force (N), inking."""
         c = self._last_contact
-        gap = float(c[S.O_GAP])
+        gap = float(c[O_GAP])
         tipz = self.board_offset_m + gap
         return {
-            "tip": (float(c[S.O_TIPX]), float(c[S.O_TIPY]), tipz),
-            "normal_force_N": float(c[S.O_NORMAL]),
+            "tip": (float(c[O_TIPX]), float(c[O_TIPY]), tipz),
+            "normal_force_N": float(c[O_NORMAL]),
             "inking": gap < self.cfg.sim.ink_gap_m,
         }
 

@@ -31,12 +31,12 @@ class Radio:
 
     def send(self, t: float, fn: Callable[[], object], streamed: bool = False) -> None:
         """Send at time ``t`` (s); streamed setpoints may be lost."""
-        sc = self.cfg
-        if streamed and sc.radio_loss > 0 and self.rng.random() < sc.radio_loss:
+        cfg = self.cfg
+        if streamed and cfg.radio_loss > 0 and self.rng.random() < cfg.radio_loss:
             return
-        delay = sc.radio_latency_s
-        if sc.radio_jitter_s > 0:
-            delay += self.rng.uniform(0, sc.radio_jitter_s)
+        delay = cfg.radio_latency_s
+        if cfg.radio_jitter_s > 0:
+            delay += self.rng.uniform(0, cfg.radio_jitter_s)
         if delay <= 0 and not self._queue:
             fn()
             return

@@ -1,6 +1,7 @@
 """The virtual Crazyflie: firmware + 1 kHz physics + Lighthouse-like estimate + ink board.
 
-Interface (used by the simulator sequences and the CRTP-over-UDP ``sim-server``)::
+Interface (:class:`magnasketch.firmware.interface.Vehicle`, used by the simulator sequences, the
+in-process flight backend and the CRTP-over-UDP ``sim-server``, plus the simulator's own calls)::
 
     cf = VirtualCrazyflie(cfg, seed=0, controller="pid", noise="lighthouse", truth=None,
                           board_offset_m=0.0, start_xy=(0.0, 0.0))
@@ -12,14 +13,14 @@ Interface (used by the simulator sequences and the CRTP-over-UDP ``sim-server``)
     cf.hl_takeoff(height_m, duration_s, yaw_rad=0.0); cf.hl_land(height_m, duration_s, yaw_rad=0.0)
     cf.hl_go_to(x, y, z, yaw_rad, duration_s, relative=False); cf.hl_stop()
                                           # hl_*: 0, or errno.EBUSY when the supervisor refuses
-    cf.arm(do_arm) -> bool; cf.supervisor_info() -> int (supervisor.info bits)
+    cf.arm(do_arm) -> bool; cf.crash_recovery() -> bool; cf.supervisor_info() -> int (bits)
     cf.emergency_stop(); cf.emergency_stop_watchdog(); cf.reboot()
     cf.set_param(name, value); cf.get_param(name)   # the firmware parameter table, see
     cf.param_table                                   # magnasketch.firmware.params
     cf.estimate() -> dict  (stateEstimate.*, kalman variances, pm.vbat: see sim.telemetry)
     cf.motors() -> (4,) PWM ratios in [0, 1];  cf.true_state() -> (13,) [r, q (wxyz), v, w]
     cf.contact() -> dict(tip=(x, y, z), normal_force_N=..., inking=bool)
-    cf.crashed, cf.status;  cf.board.render_png(path);  cf.log_row(mode) -> FLIGHTLOG_HEADER row
+    cf.crashed, cf.status;  cf.render_png(path);  cf.log_row(mode) -> FLIGHTLOG_HEADER row
     cf.abort(status)                      # end the flight (motors off), e.g. a sequence's failure
     cf.floor_z                            # CoM height of the drone standing on the (real) board
 
@@ -53,13 +54,13 @@ through the firmware's power distribution and the motor curve of :mod:`magnasket
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
 from magnasketch.config import Config
 from magnasketch.config.model import ModelParams
 from magnasketch.errors import UserError
-from magnasketch.firmware import stabilizer as S
 from magnasketch.firmware.commander import (
     FULL_STATE,
     LEVEL,
@@ -72,12 +73,32 @@ from magnasketch.firmware.mellinger import N_MEL_STATE, mellinger_reset
 from magnasketch.firmware.params import ParamTable, default_values, mellinger_gains_from
 from magnasketch.firmware.pid import N_ATT_STATE, PositionController, attitude_gains
 from magnasketch.firmware.power import hover_pwm, motor_params
+from magnasketch.firmware.stabilizer import (
+    C_EST,
+    C_PITCH,
+    C_ROLL,
+    C_SP,
+    C_THRUST,
+    C_XYABS,
+    C_YAW,
+    F_CRASH_FLOOR,
+    MODE_MELLINGER,
+    MODE_OFF,
+    MODE_PID,
+    N_CMD,
+    N_OUT,
+    O_GAP,
+    O_NORMAL,
+    O_TIPX,
+    O_TIPY,
+    run_ticks,
+)
 from magnasketch.firmware.supervisor import Supervisor
-from magnasketch.model import params as P
 from magnasketch.model.attitude import yaw_xyzw
-from magnasketch.sim.board import InkBoard
+from magnasketch.model.params import GRAV, KT, MASS, pack
+from magnasketch.sim.inkboard import InkBoard
 from magnasketch.sim.sensors import LighthouseEstimator
-from magnasketch.sim.telemetry import Telemetry
+from magnasketch.sim.telemetry import VehicleTelemetry
 from magnasketch.sim.transport import Radio, quantize_full_state
 
 __all__ = ["VirtualCrazyflie", "quantize_full_state", "CONTROLLERS"]
@@ -85,7 +106,7 @@ __all__ = ["VirtualCrazyflie", "quantize_full_state", "CONTROLLERS"]
 FRAME_HZ = 100.0
 
 
-class VirtualCrazyflie(Telemetry, RadioInterface):
+class VirtualCrazyflie(VehicleTelemetry, RadioInterface):
     """A simulated Crazyflie standing on the board at ``start_xy`` (see the module doc)."""
 
     def __init__(
@@ -102,62 +123,59 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
     ) -> None:
         if controller not in CONTROLLERS:
             raise UserError(f"unknown controller {controller!r}: choose pid or mellinger")
-        sc = cfg.sim
+        sim_cfg = cfg.sim
         self.cfg = cfg
         self.model = truth if truth is not None else cfg.model
-        self.p = P.pack(self.model, board_offset_m)
+        self.plant = pack(self.model, board_offset_m)
         self.board_offset_m = float(board_offset_m)
-        self.h = 1.0 / sc.physics_hz
-        tpf = sc.physics_hz / FRAME_HZ
-        if abs(tpf - round(tpf)) > 1e-9 or round(tpf) % 2:
+        self.h = 1.0 / sim_cfg.physics_hz
+        ticks = sim_cfg.physics_hz / FRAME_HZ
+        if abs(ticks - round(ticks)) > 1e-9 or round(ticks) % 2:
             raise UserError("sim.physics_hz must be an even multiple of 100 Hz (e.g. 1000)")
-        self.ticks_per_frame = int(round(tpf))
+        self.ticks_per_frame = int(round(ticks))
         self.rng = np.random.default_rng(seed)
         self.tick = 0
         self.x = np.zeros(13)
-        self.floor_z = sc.floor_z_m + self.board_offset_m  # the drone stands on the real board
+        self.floor_z = sim_cfg.floor_z_m + self.board_offset_m  # the drone stands on the real board
         self.x[0], self.x[1], self.x[2], self.x[3] = start_xy[0], start_xy[1], self.floor_z, 1.0
         self.controller = controller
         self.commander = Commander(lock_on_watchdog=False)
         self.estimator = LighthouseEstimator(
-            sc, noise, self.rng, 1.0 / FRAME_HZ, (cfg.board.width_m, cfg.board.height_m),
+            sim_cfg, noise, self.rng, 1.0 / FRAME_HZ, (cfg.board.width_m, cfg.board.height_m),
             cfg.flight.board_grid,
         )  # fmt: skip
-        self.poscon = PositionController(sc, FRAME_HZ)
-        self.att_g = attitude_gains(sc)
-        self.att_s = np.zeros(N_ATT_STATE)
-        weight = float(self.p[P.MASS] * self.p[P.GRAV])
+        self.poscon = PositionController(sim_cfg, FRAME_HZ)
+        self.att_gains = attitude_gains(sim_cfg)
+        self.att_state = np.zeros(N_ATT_STATE)
+        weight = float(self.plant[MASS] * self.plant[GRAV])
         self.param_table = ParamTable(default_values(
-            sc, CONTROLLERS[controller], float(self.p[P.MASS]),
-            hover_pwm(sc, self.model.kt_N, weight) / weight,
+            sim_cfg, CONTROLLERS[controller], float(self.plant[MASS]),
+            hover_pwm(sim_cfg, self.model.kt_N, weight) / weight,
         ))  # fmt: skip
-        self.mel_g = mellinger_gains_from(self.param_table.values)
+        self.mel_gains = mellinger_gains_from(self.param_table.values)
         self._apply_params()
-        self.mel_s = np.zeros(N_MEL_STATE)
-        mellinger_reset(self.mel_s)
-        self.motor_p = motor_params(sc, self.model.kt_N)
+        self.mel_state = np.zeros(N_MEL_STATE)
+        mellinger_reset(self.mel_state)
+        self.motor_curve = motor_params(sim_cfg, self.model.kt_N)
         self.pwm = np.zeros(4)
         self.u = np.zeros(4)
-        self.cmd = np.zeros(S.N_CMD)
-        self.mode = S.MODE_OFF
+        self.cmd = np.zeros(N_CMD)
+        self.mode = MODE_OFF
         self._prev_mode: tuple[str, ...] | None = None
         self._yaw_des = 0.0
         self.sp = Setpoint(NULL)
-        self._out = np.zeros((self.ticks_per_frame, S.N_OUT))
-        self._last_contact = np.zeros(S.N_OUT)
-        self.radio = Radio(sc, self.rng)
+        self._out = np.zeros((self.ticks_per_frame, N_OUT))
+        self._last_contact = np.zeros(N_OUT)
+        self.radio = Radio(sim_cfg, self.rng)
         self._motor_on_s = 0.0
         self._motors_ran = False
         self.start_xy = (float(start_xy[0]), float(start_xy[1]))
-        self.supervisor = Supervisor(sc.motors_require_arming)
+        self.supervisor = Supervisor(sim_cfg.motors_require_arming)
         self.supervisor.boot(0.0)
         self.crashed = False
         self.status = "ok"
         self.max_normal_N = 0.0
-        if ink_extent is None:
-            b = cfg.board
-            ink_extent = (-b.width_m / 2, b.width_m / 2, -b.height_m / 2, b.height_m / 2)
-        self.board = InkBoard(ink_extent, sc.ink_resolution_m, sc.ink_width_m, sc.ink_gap_m)
+        self.board = InkBoard.for_config(cfg, ink_extent)
         pos, vel = self.estimator.update(self.x[0:3], self.x[7:10])
         self.commander.tell_state(pos, vel, self._yaw_true())
         self._last_contact[:] = self._contact_now()
@@ -180,40 +198,40 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
             n -= k
 
     def _run(self, k: int) -> None:
-        sc = self.cfg.sim
+        sim_cfg = self.cfg.sim
         noise = (
-            self.rng.normal(0.0, sc.gyro_noise_radps, (k, 3))
-            if self.estimator.on and sc.gyro_noise_radps > 0
+            self.rng.normal(0.0, sim_cfg.gyro_noise_radps, (k, 3))
+            if self.estimator.on and sim_cfg.gyro_noise_radps > 0
             else np.zeros((k, 3))
         )
         out = self._out[:k]
-        mode = S.MODE_OFF if self.crashed else self.mode
-        self.x, flags = S.run_ticks(
-            self.x, self.p, self.h, k, self.tick, mode, self.cmd, self.att_g, self.att_s,
-            self.mel_g, self.mel_s, self.motor_p, sc.motor_tau_s, self.pwm, self.u, noise,
-            self.floor_z, sc.crash_speed_mps, out,
+        mode = MODE_OFF if self.crashed else self.mode
+        self.x, flags = run_ticks(
+            self.x, self.plant, self.h, k, self.tick, mode, self.cmd, self.att_gains,
+            self.att_state, self.mel_gains, self.mel_state, self.motor_curve, sim_cfg.motor_tau_s,
+            self.pwm, self.u, noise, self.floor_z, sim_cfg.crash_speed_mps, out,
         )  # fmt: skip
         self.tick += k
         if self.pwm.any():
             self._motor_on_s += k * self.h
             self._motors_ran = True
-        self.board.add(out[:, S.O_TIPX], out[:, S.O_TIPY], out[:, S.O_GAP])
+        self.board.add(out[:, O_TIPX], out[:, O_TIPY], out[:, O_GAP])
         self._last_contact[:] = out[k - 1]
-        self.max_normal_N = max(self.max_normal_N, float(out[:, S.O_NORMAL].max()))
+        self.max_normal_N = max(self.max_normal_N, float(out[:, O_NORMAL].max()))
         if not self.crashed:
-            self._check_crash(flags, float(out[:, S.O_NORMAL].max()))
+            self._check_crash(flags, float(out[:, O_NORMAL].max()))
 
     def _check_crash(self, flags: int, normal: float) -> None:
-        sc, fl = self.cfg.sim, self.cfg.flight
+        sim_cfg, flight_cfg = self.cfg.sim, self.cfg.flight
         reason = ""
-        if flags & S.F_CRASH_FLOOR:
+        if flags & F_CRASH_FLOOR:
             reason = "hit the board too fast (landing gear)"
-        elif normal > sc.crash_normal_force_N:
+        elif normal > sim_cfg.crash_normal_force_N:
             reason = f"hit the board hard ({normal:.1f} N)"
-        elif self.tilt_deg() > sc.crash_tilt_deg:
+        elif self.tilt_deg() > sim_cfg.crash_tilt_deg:
             reason = f"flipped (tilt {self.tilt_deg():.0f} deg)"
-        elif np.any(self.x[0:3] < np.array(fl.volume_min_m) - 0.05) or np.any(
-            self.x[0:3] > np.array(fl.volume_max_m) + 0.05
+        elif np.any(self.x[0:3] < np.array(flight_cfg.volume_min_m) - 0.05) or np.any(
+            self.x[0:3] > np.array(flight_cfg.volume_max_m) + 0.05
         ):
             reason = "left the flight volume"
         elif not np.all(np.isfinite(self.x)):
@@ -250,7 +268,7 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
         changed = sp.mode != self._prev_mode
         self._prev_mode = sp.mode
         if sp.is_null or self.crashed:
-            self.mode = S.MODE_OFF
+            self.mode = MODE_OFF
             self._reset_controllers()
             self._yaw_des = math.degrees(yaw)
             return
@@ -264,7 +282,7 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
     def _supervise(self, t: float, sp: Setpoint) -> None:
         """The supervisor's step, with what the firmware feeds it; a lock reaches the commander."""
         sup, cmd = self.supervisor, self.commander
-        thrust_g = float(self.p[P.KT] * self.u.sum() / (self.p[P.MASS] * self.p[P.GRAV]))
+        thrust_g = float(self.plant[KT] * self.u.sum() / (self.plant[MASS] * self.plant[GRAV]))
         w, x, y, _ = self.x[3:7]
         on_floor = self.x[2] <= self.floor_z + 1e-4
         acc_z = thrust_g + (1 - 2 * (x * x + y * y)) if on_floor else thrust_g
@@ -284,11 +302,11 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
 
     def _reset_controllers(self) -> None:
         self.poscon.reset()
-        self.att_s[:] = 0.0
-        mellinger_reset(self.mel_s)
+        self.att_state[:] = 0.0
+        mellinger_reset(self.mel_state)
 
     def _pid_frame(self, sp: Setpoint, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
-        self.mode = S.MODE_PID
+        self.mode = MODE_PID
         if sp.kind == FULL_STATE:
             self._yaw_des = math.degrees(yaw_xyzw(sp.quat))
         elif sp.kind != LEVEL:
@@ -300,23 +318,27 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
         if not xy:
             roll = pitch = 0.0
         c = self.cmd
-        c[S.C_ROLL], c[S.C_PITCH], c[S.C_YAW], c[S.C_THRUST] = roll, pitch, self._yaw_des, thrust
+        c[C_ROLL], c[C_PITCH], c[C_YAW], c[C_THRUST] = roll, pitch, self._yaw_des, thrust
 
     def _mellinger_frame(self, sp: Setpoint, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
-        self.mode = S.MODE_MELLINGER
+        self.mode = MODE_MELLINGER
         c = self.cmd
-        c[S.C_SP : S.C_SP + 3] = sp.pos
-        c[S.C_SP + 3 : S.C_SP + 6] = sp.vel if sp.kind != LEVEL else 0.0
-        c[S.C_SP + 6 : S.C_SP + 9] = sp.acc if sp.kind != LEVEL else 0.0
+        c[C_SP : C_SP + 3] = sp.pos
+        c[C_SP + 3 : C_SP + 6] = sp.vel if sp.kind != LEVEL else 0.0
+        c[C_SP + 6 : C_SP + 9] = sp.acc if sp.kind != LEVEL else 0.0
         if sp.kind == FULL_STATE:
-            c[S.C_SP + 9] = yaw_xyzw(sp.quat)
-            c[S.C_SP + 10 : S.C_SP + 13] = sp.rates
+            c[C_SP + 9] = yaw_xyzw(sp.quat)
+            c[C_SP + 10 : C_SP + 13] = sp.rates
         else:
-            c[S.C_SP + 9] = sp.yaw
-            c[S.C_SP + 10 : S.C_SP + 13] = 0.0
-        c[S.C_EST : S.C_EST + 3] = pos
-        c[S.C_EST + 3 : S.C_EST + 6] = vel
-        c[S.C_XYABS] = 0.0 if sp.kind == LEVEL else 1.0
+            c[C_SP + 9] = sp.yaw
+            c[C_SP + 10 : C_SP + 13] = 0.0
+        c[C_EST : C_EST + 3] = pos
+        c[C_EST + 3 : C_EST + 6] = vel
+        c[C_XYABS] = 0.0 if sp.kind == LEVEL else 1.0
+
+    def render_png(self, path: str | Path) -> None:
+        """Write the ink on the board as a PNG (see :class:`magnasketch.sim.inkboard.InkBoard`)."""
+        self.board.render_png(path)
 
     # ------------------------------------------------------------------ reboot
     def reboot(self) -> None:
@@ -324,10 +346,10 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
         start if it is outside the flight volume), the firmware from scratch (supervisor
         unlocked, commander and planner idle, controllers and estimator reset, parameters at their
         defaults and then the stored ones, commands in flight lost). The clock and the ink stay."""
-        sc, fl = self.cfg.sim, self.cfg.flight
+        sim_cfg, flight_cfg = self.cfg.sim, self.cfg.flight
         xy = self.x[0:2].copy()
-        inside = np.all(xy >= np.array(fl.volume_min_m[:2])) and np.all(
-            xy <= np.array(fl.volume_max_m[:2])
+        inside = np.all(xy >= np.array(flight_cfg.volume_min_m[:2])) and np.all(
+            xy <= np.array(flight_cfg.volume_max_m[:2])
         )
         if not inside or not np.all(np.isfinite(self.x)):
             xy = np.array(self.start_xy)
@@ -337,14 +359,14 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
         self.x[3], self.x[6] = math.cos(yaw / 2), math.sin(yaw / 2)
         self.pwm[:] = 0.0
         self.u[:] = 0.0
-        self.mode = S.MODE_OFF
+        self.mode = MODE_OFF
         self._prev_mode = None
         self.sp = Setpoint(NULL)
         self.crashed = False
         self.status = "ok"
-        self.radio = Radio(sc, self.rng)
+        self.radio = Radio(sim_cfg, self.rng)
         self.commander = Commander(lock_on_watchdog=False)
-        self.supervisor = Supervisor(sc.motors_require_arming)
+        self.supervisor = Supervisor(sim_cfg.motors_require_arming)
         self.supervisor.boot(self.t)
         self.param_table.reboot()
         self._apply_params()

@@ -8,11 +8,15 @@ are joined by a line of ``ink_width_m`` (a disc stamped every half pixel). The i
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
 from magnasketch.fileio import atomic_path
+
+if TYPE_CHECKING:
+    from magnasketch.config import Config
 
 
 @njit(cache=True)
@@ -69,6 +73,18 @@ class InkBoard:
         self.img = np.zeros((h, w), dtype=np.uint8)
         self._prev = np.zeros(3)
         self.inked_samples = 0
+
+    @classmethod
+    def for_config(
+        cls, cfg: Config, extent: tuple[float, float, float, float] | None = None
+    ) -> InkBoard:
+        """The ink of ``cfg.sim`` (resolution, line width, gap) on ``extent``; by default the
+        board of ``cfg.board`` centred on the origin."""
+        if extent is None:
+            width_m, height_m = cfg.board.width_m, cfg.board.height_m
+            extent = (-width_m / 2, width_m / 2, -height_m / 2, height_m / 2)
+        sim_cfg = cfg.sim
+        return cls(extent, sim_cfg.ink_resolution_m, sim_cfg.ink_width_m, sim_cfg.ink_gap_m)
 
     def add(self, tip_x: np.ndarray, tip_y: np.ndarray, gap: np.ndarray) -> None:
         """Add consecutive tip samples (board frame, m) with their gaps (m)."""

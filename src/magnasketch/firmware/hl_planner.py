@@ -150,19 +150,12 @@ class Planner:
         self.state = LANDING
         return True
 
-    def go_to(
-        self,
-        x: float,
-        y: float,
-        z: float,
-        yaw_rad: float,
-        duration_s: float,
-        t: float,
-        relative: bool = False,
-    ) -> bool:
-        """Move to (x, y, z, yaw), absolute or relative to the start, in ``duration_s``."""
+    def go_to(self, goal_m: np.ndarray, yaw_rad: float, duration_s: float, t: float,
+              relative: bool = False) -> bool:  # fmt: skip
+        """Move to ``goal_m`` (x, y, z) and ``yaw_rad``, absolute or relative to the start, in
+        ``duration_s``."""
         start = self._start(t)
-        goal = np.array([x, y, z], float)
+        goal = np.array(goal_m, float)
         gyaw = yaw_rad
         if relative:
             goal = goal + start[0]
