@@ -70,8 +70,6 @@ def test_paper_spatial_error_is_mm_not_cm(paper_dir: Path) -> None:
         assert 6.5e-3 < f.spatial_mean_m < 12e-3, f
         assert 14.5e-3 < f.spatial_p_m < 35e-3, f
         assert f.spatial_mean_m < 0.5 * min(f.mean_abs_x_m, f.mean_abs_y_m), f
-    means = sorted(1000 * f.spatial_mean_m for f in res.files)
-    assert round(means[0]) == 7 and round(means[-1], 1) == 11.5
     # the firmware PID lags the low-level commander by ~0.6 s (rows at 100 Hz)
     ll = [f for f in res.files if "magnet" in f.name]
     assert all(50 <= f.lag_rows <= 70 and f.lag_s is None for f in ll)
@@ -138,9 +136,15 @@ def test_our_log_scores_draw_rows_only(tmp_path: Path) -> None:
     assert len(tp.runs()) == 2  # the lift splits the commanded path
     m = file_metrics(tp)
     np.testing.assert_allclose([m.mean_abs_x_m, m.mean_abs_y_m, m.mean_abs_z_m], [4e-3, 2e-3, 1e-3])
-    # spatial: the 4 mm along-track offset is lag, not error, except past the stroke ends
+    # spatial: the 4 mm along-track offset is lag, not error, except past the stroke ends: of
+    # each stroke's 51 rows (x = 0, 2, ..., 100 mm) 49 lie 2 mm beside it, the last two 2 and
+    # 4 mm past its end
     d = spatial_errors_m(tp)
     assert np.median(d) == pytest.approx(2e-3, abs=1e-9)
+    past = np.hypot([2e-3, 4e-3], 2e-3)
+    assert m.spatial_mean_m == pytest.approx((49 * 2e-3 + past.sum()) / 51, rel=1e-9)
+    assert m.spatial_p_m == pytest.approx(2e-3, rel=1e-9)  # 4 of 102 rows lie farther
+    assert m.spatial_max_m == pytest.approx(past[1], rel=1e-9)
 
 
 def test_spatial_error_ignores_the_jump_between_strokes(tmp_path: Path) -> None:

@@ -8,6 +8,14 @@ together with those from the strokes to the ink), ``ink_to_stroke_mean_m``,
 ``stray_ink_m`` (ink length farther than 2 mm from every stroke), ``max_tilt_deg``, ``min_motor``,
 ``max_motor`` (PWM ratios while the motors run), ``flight_s`` (motors-on time), ``status``.
 
+The same spatial error, coverage and stray ink after the best rigid alignment of the ink to the
+strokes (a drawing shifted as a whole is a good drawing, one distorted is not):
+``aligned_spatial_error_mean_m``, ``aligned_spatial_error_p95_m``, ``aligned_coverage``,
+``aligned_stray_ink_m``, and the alignment itself, ``placement_offset_m`` {x, y} (m) and
+``placement_yaw_deg`` (deg, counter-clockwise), board frame: the ink is the strokes turned by the
+yaw about their centroid and shifted by the offset (:mod:`magnasketch.results.alignment`). The
+aligned error never exceeds the error as placed (no move at all is one of the alignments).
+
 The drawn path is the logged stylus tip where the ``ink`` flag is 1; for a log without ink data
 (a real flight) it is the estimated position while drawing with the setpoint on the board.
 """
@@ -20,9 +28,14 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from magnasketch.flightlog import MODES, FlightLog
+from magnasketch.results.alignment import FIT_STEP_M, IDENTITY, fit_placement
 
 NEAR_M = 0.002
 SAMPLE_M = 0.0005
+ALIGNED = ("spatial_error_mean_m", "spatial_error_p95_m", "coverage", "stray_ink_m")
+SPATIAL_KEYS = ("spatial_error_mean_m", "spatial_error_p95_m", "ink_to_stroke_mean_m",
+                "stroke_to_ink_mean_m", "coverage", "stray_ink_m",
+                *(f"aligned_{k}" for k in ALIGNED), "placement_yaw_deg")  # fmt: skip
 
 
 def densify(path: np.ndarray, step: float = SAMPLE_M) -> tuple[np.ndarray, np.ndarray]:
@@ -108,34 +121,73 @@ def compute_metrics(
 def spatial_metrics(
     drawn: list[np.ndarray], strokes: list[np.ndarray] | None, near_m: float = NEAR_M
 ) -> dict[str, object]:
-    """Spatial keys from drawn and intended polylines (None values without strokes or ink)."""
-    keys = ("spatial_error_mean_m", "spatial_error_p95_m", "ink_to_stroke_mean_m",
-            "stroke_to_ink_mean_m", "coverage", "stray_ink_m")  # fmt: skip
-    res: dict[str, object] = dict.fromkeys(keys)
+    """Spatial keys from drawn and intended polylines (board frame xy, m; None values without
+    strokes or ink)."""
     ink_len = sum(float(np.linalg.norm(np.diff(d, axis=0), axis=1).sum()) for d in drawn)
+    if not strokes or not drawn:
+        return {**ink_point_metrics(np.zeros((0, 2)), np.zeros(0), strokes, near_m),
+                "ink_length_m": ink_len}  # fmt: skip
+    dp, dw = zip(*(densify(d) for d in drawn), strict=True)
+    dense = np.vstack([densify(d, FIT_STEP_M)[0] for d in drawn])
+    res = ink_point_metrics(np.vstack(dp), np.concatenate(dw), strokes, near_m, ink_dense=dense)
     res["ink_length_m"] = ink_len
+    return res
+
+
+def ink_point_metrics(
+    ink: np.ndarray,
+    ink_wts: np.ndarray | None,
+    strokes: list[np.ndarray] | None,
+    near_m: float = NEAR_M,
+    *,
+    ink_dense: np.ndarray | None = None,
+) -> dict[str, object]:
+    """Spatial keys, as placed and after the best rigid alignment (see the module doc), of ink
+    samples (N, 2; board frame, m) spaced about :data:`SAMPLE_M` apart along the ink, against the
+    intended (K, 2) stroke polylines. ``ink_wts``: the ink length (m) each sample stands for (None:
+    no stray-ink lengths). ``ink_dense``: the same ink sampled every ~:data:`FIT_STEP_M`, which
+    the alignment fits to when given. None values without strokes or ink."""
+    res: dict[str, object] = dict.fromkeys(SPATIAL_KEYS)
+    res["placement_offset_m"] = None
     if not strokes:
         return res
     sp, sw = zip(*(densify(np.asarray(s, float)[:, :2]) for s in strokes), strict=True)
     spts, swts = np.vstack(sp), np.concatenate(sw)
-    if not drawn:
-        res.update(coverage=0.0, stray_ink_m=0.0)
+    ink = np.asarray(ink, float)[:, :2]
+    if len(ink) == 0:
+        res.update(coverage=0.0, stray_ink_m=0.0, aligned_coverage=0.0, aligned_stray_ink_m=0.0)
         return res
-    dp, dw = zip(*(densify(d) for d in drawn), strict=True)
-    dpts, dwts = np.vstack(dp), np.concatenate(dw)
-    d_ink = cKDTree(spts).query(dpts)[0]
-    d_str = cKDTree(dpts).query(spts)[0]
+    as_placed = _two_way(ink, ink_wts, spts, swts, near_m)
+    res.update(as_placed)
+    fine = np.vstack([densify(np.asarray(s, float)[:, :2], FIT_STEP_M)[0] for s in strokes])
+    placed, _ = fit_placement(ink, spts, ink_dense=ink_dense, strokes_dense=fine)
+    aligned = _two_way(placed.to_strokes(ink), ink_wts, spts, swts, near_m)
+    # the fit matched finer samples than these; where the ink sits exactly on the stroke samples
+    # (a constructed case) that can read a hair worse than not moving it at all
+    if (aligned["spatial_error_mean_m"] or 0.0) > (as_placed["spatial_error_mean_m"] or 0.0):
+        placed, aligned = IDENTITY, as_placed
+    res.update({f"aligned_{k}": aligned[k] for k in ALIGNED})
+    res["placement_offset_m"] = {"x": placed.offset_m[0], "y": placed.offset_m[1]}
+    res["placement_yaw_deg"] = placed.yaw_deg
+    return res
+
+
+def _two_way(
+    ink: np.ndarray, ink_wts: np.ndarray | None, spts: np.ndarray, swts: np.ndarray, near_m: float
+) -> dict[str, float | None]:
+    """Today's spatial keys of ink samples against stroke samples (both (N, 2), m)."""
+    d_ink = cKDTree(spts).query(ink)[0]
+    d_str = cKDTree(ink).query(spts)[0]
     both = np.concatenate([d_ink, d_str])
     total = swts.sum()
-    res.update(
-        spatial_error_mean_m=_f(both.mean()),
-        spatial_error_p95_m=_f(np.percentile(both, 95)),
-        ink_to_stroke_mean_m=_f(d_ink.mean()),
-        stroke_to_ink_mean_m=_f(d_str.mean()),
-        coverage=_f(swts[d_str <= near_m].sum() / total) if total > 0 else None,
-        stray_ink_m=_f(dwts[d_ink > near_m].sum()),
-    )
-    return res
+    return {
+        "spatial_error_mean_m": _f(both.mean()),
+        "spatial_error_p95_m": _f(np.percentile(both, 95)),
+        "ink_to_stroke_mean_m": _f(d_ink.mean()),
+        "stroke_to_ink_mean_m": _f(d_str.mean()),
+        "coverage": _f(swts[d_str <= near_m].sum() / total) if total > 0 else None,
+        "stray_ink_m": _f(ink_wts[d_ink > near_m].sum()) if ink_wts is not None else None,
+    }
 
 
 def strokes_from_trajectory(pos: np.ndarray, pen_z_m: float = 0.005) -> list[np.ndarray]:
