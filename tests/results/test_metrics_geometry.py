@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES, FlightLog
 from magnasketch.results.alignment import fit_placement
@@ -115,17 +116,49 @@ def test_ink_point_set_without_lengths() -> None:
     assert m["placement_offset_m"]["y"] == pytest.approx(0.001, abs=1e-5)
 
 
-@pytest.mark.parametrize(("yaw", "shift"), [(4.0, (0.002, -0.0015)), (-10.0, (-0.004, 0.003))])
+@pytest.mark.parametrize(
+    ("yaw", "shift"), [(0.5, (0.0, 0.0015)), (4.0, (0.002, -0.0015)), (-10.0, (-0.004, 0.003))]
+)
 def test_alignment_recovers_a_known_shift_and_turn(yaw: float, shift: tuple) -> None:
     ink = turn(F, yaw, centroid(F), shift)
     m = spatial_metrics(ink, F)
-    assert m["spatial_error_mean_m"] > 1e-3  # as placed it is millimetres off
+    assert m["spatial_error_mean_m"] > 5e-4  # as placed it is a millimetre or more off
     assert m["placement_yaw_deg"] == pytest.approx(yaw, abs=0.01)
     off = m["placement_offset_m"]
     assert (off["x"], off["y"]) == pytest.approx(shift, abs=2e-5)
     assert m["aligned_spatial_error_mean_m"] < 2e-5
     assert m["aligned_spatial_error_p95_m"] < 5e-5
     assert m["aligned_coverage"] == 1.0 and m["aligned_stray_ink_m"] == 0.0
+
+
+def test_alignment_finds_a_shift_larger_than_the_stroke_spacing() -> None:
+    """Lines 4 mm apart, the drawing 6 mm off: matched to the nearest line the ink would lock
+    one line over."""
+    strokes = [line(0.0), line(0.004), line(0.008), line(0.012, x1=L / 2)]
+    m = spatial_metrics(turn(strokes, 2.0, centroid(strokes), (0.0, 0.006)), strokes)
+    assert (m["placement_offset_m"]["x"], m["placement_offset_m"]["y"]) == pytest.approx(
+        (0.0, 0.006), abs=2e-5
+    )
+    assert m["placement_yaw_deg"] == pytest.approx(2.0, abs=0.01)
+    assert m["aligned_spatial_error_mean_m"] < 2e-5
+
+
+def test_alignment_is_the_best_shift_along_the_stroke() -> None:
+    """Half a stroke inked and a 10 mm mark past its end: no shift along the stroke on a 0.5 mm
+    grid gives a smaller two-way error (computed here on its own) than the alignment."""
+    ink = [line(x1=L / 2), line(x0=0.15, x1=0.16)]
+    m = spatial_metrics(ink, [line()])
+    pts = np.vstack([densify(p)[0] for p in ink])
+    stroke = densify(line())[0]
+    shifts = np.arange(-0.06, 0.06, SAMPLE_M)
+    errs = []
+    for dx in shifts:
+        moved = pts + [dx, 0.0]
+        both = [cKDTree(stroke).query(moved)[0], cKDTree(moved).query(stroke)[0]]
+        errs.append(np.concatenate(both).mean())
+    assert m["aligned_spatial_error_mean_m"] <= min(errs) + 1e-9
+    assert m["aligned_spatial_error_mean_m"] < 0.9 * m["spatial_error_mean_m"]
+    assert -m["placement_offset_m"]["x"] == pytest.approx(shifts[np.argmin(errs)], abs=1e-3)
 
 
 def test_alignment_turns_about_the_strokes_centroid() -> None:

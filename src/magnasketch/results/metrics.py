@@ -48,7 +48,7 @@ def densify(path: np.ndarray, step: float = SAMPLE_M) -> tuple[np.ndarray, np.nd
     pts = [path[:1]]
     wts = [np.zeros(1)]
     for a, d, L in zip(path[:-1], seg, ln, strict=True):
-        k = max(1, int(math.ceil(L / step)))
+        k = max(1, math.ceil(L / step - 1e-9))  # a length of exactly n steps is n, rounding aside
         f = (np.arange(1, k + 1) / k)[:, None]
         pts.append(a + f * d)
         wts.append(np.full(k, L / k))
