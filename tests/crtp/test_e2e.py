@@ -22,6 +22,7 @@ from PIL import Image
 from scipy.ndimage import binary_dilation
 
 from magnasketch.board import BoardPose
+from magnasketch.config import override
 from magnasketch.crtp.record import MOTORS_OFF
 from magnasketch.flight.crazyflie import CflibBackend
 from magnasketch.flight.run import fly
@@ -53,7 +54,9 @@ def _ink(path: Path) -> np.ndarray:
 
 
 def test_figure8_over_udp_matches_in_process(serve, tmp_path) -> None:  # noqa: ANN001
-    cfg = fast_config()
+    # no attitude estimate error: it wanders ~1 cm over seconds, and the real-time run draws the
+    # figure at another time of that wander than the simulated-time run
+    cfg = override(fast_config(), {"sim": {"attitude_error_deg": 0.0}}, "the test")
     traj = figure8(duration_s=4.0)
     # in-process, simulated time
     v0 = VirtualCrazyflie(cfg, seed=2, start_xy=START)

@@ -156,7 +156,9 @@ class StuckOnTheBoard(Spy):
 
 
 def test_still_on_the_board_after_the_lift_lands_in_place(tmp_path) -> None:  # noqa: ANN001
-    cfg = override(_cfg(), {"flight": {"lift_timeout_s": 0.5}}, "t")
+    # no attitude estimate error: it holds the estimate millimetres off the streamed setpoint,
+    # and the logged setpoints after the lift (holds, the high-level landing) start from there
+    cfg = override(_cfg(attitude_error_deg=0.0), {"flight": {"lift_timeout_s": 0.5}}, "t")
     seq, b, v = _fly(tmp_path, cfg, backend=StuckOnTheBoard)
     orig = seq._lift
 

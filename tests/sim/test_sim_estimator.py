@@ -192,7 +192,10 @@ def test_losing_the_base_stations(lost_s: float, within_s: float) -> None:
 
 
 def test_estimates_with_base_stations_in_view_are_unchanged() -> None:
-    cf = VirtualCrazyflie(load_config(), seed=0)
+    # recorded before the attitude estimate error: without it the same seed gives the same
+    # estimates (its draws come from a stream of their own)
+    cfg = override(load_config(), {"sim": {"attitude_error_deg": 0.0}}, "the test")
+    cf = VirtualCrazyflie(cfg, seed=0)
     cf.set_param("kalman.resetEstimation", 1)
     cf.hl_takeoff(0.25, 2.0)
     cf.advance(0.3)

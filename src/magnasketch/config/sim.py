@@ -146,6 +146,15 @@ class SimConfig:
     lighthouse_bias_tau_s: float = fld(30.0, "s", "correlation time of the drift")
     velocity_noise_mps: float = fld(0.003, "m/s", "white velocity-estimate noise SD per axis")
     gyro_noise_radps: float = fld(0.002, "rad/s", "white gyro noise SD per axis")
+    attitude_error_deg: float = fld(
+        0.5,
+        "deg",
+        "roll/pitch estimate error SD per axis (the attitude the controllers see minus the true "
+        "one; first-order Gauss-Markov; the Kalman filter has no gyro-bias state): the drone holds "
+        "a true tilt off by this, a slow lateral force the position loop rejects only partly "
+        "(source: docs/calibration.md); 0 = the estimate is the true attitude",
+    )
+    attitude_error_tau_s: float = fld(1.5, "s", "correlation time of that error")
     estimate_delay_s: float = fld(0.0, "s", "age of the position estimate the controller uses")
     lighthouse_visible: bool = fld(
         True,

@@ -55,6 +55,22 @@ def euler_legacy_deg(q):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _perturbed(q, err):  # type: ignore[no-untyped-def]
+    """Scalar-first quaternion ``q`` times a rotation by ``err[0]`` rad about x then ``err[1]``
+    rad about y (body frame): the attitude estimate of a true attitude ``q``."""
+    cr, sr = math.cos(err[0] / 2), math.sin(err[0] / 2)
+    cp, sp = math.cos(err[1] / 2), math.sin(err[1] / 2)
+    e = np.array([cr * cp, sr * cp, cr * sp, sr * sp])  # Rx(err0) * Ry(err1)
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return np.array([
+        w * e[0] - x * e[1] - y * e[2] - z * e[3],
+        w * e[1] + x * e[0] + y * e[3] - z * e[2],
+        w * e[2] - x * e[3] + y * e[0] + z * e[1],
+        w * e[3] + x * e[2] - y * e[1] + z * e[0],
+    ])  # fmt: skip
+
+
+@njit(cache=True)
 def _record(x, p, out, i):  # type: ignore[no-untyped-def]
     c = contact_info(x, p)
     out[i, O_TIPX] = c[0]
@@ -66,11 +82,13 @@ def _record(x, p, out, i):  # type: ignore[no-untyped-def]
 @njit(cache=True)
 def run_ticks(  # type: ignore[no-untyped-def]
     x, p, h, n, tick0, mode, cmd, att_g, att_s, mel_g, mel_s, motor_p, motor_tau, pwm, u,
-    gyro_noise, floor_z, crash_speed, out,
+    gyro_noise, att_err, floor_z, crash_speed, out,
 ):  # fmt: skip
     """Advance ``n`` ticks of ``h`` seconds from global tick ``tick0``. Mutates ``att_s``,
     ``mel_s``, ``pwm`` (4, PWM counts), ``u`` (4, actual motor commands) and fills ``out``
-    (n, N_OUT). ``gyro_noise`` (n, 3) rad/s. Returns (x, flags)."""
+    (n, N_OUT). ``gyro_noise`` (n, 3) rad/s; ``att_err`` (2,) the attitude estimate's error,
+    rad, a rotation about the body x then y axis: the controllers see the true attitude times
+    it. Returns (x, flags)."""
     ut = np.empty(4)
     pwm_to_u(pwm, motor_p, ut)
     alpha = 1.0 if motor_tau <= 0 else 1.0 - math.exp(-h / motor_tau)
@@ -79,6 +97,7 @@ def run_ticks(  # type: ignore[no-untyped-def]
     for i in range(n):
         if (tick0 + i) % 2 == 0:
             gyro = x[10:13] + gyro_noise[i]
+            q_est = _perturbed(x[3:7], att_err)
             if mode == MODE_OFF:
                 for j in range(4):
                     pwm[j] = 0.0
@@ -86,14 +105,14 @@ def run_ticks(  # type: ignore[no-untyped-def]
             else:
                 if mode == MODE_PID:
                     thrust = cmd[C_THRUST]
-                    eul = euler_legacy_deg(x[3:7])
+                    eul = euler_legacy_deg(q_est)
                     cr, cp, cy = attitude_rate_step(
                         att_g, att_s, eul, gyro * (180.0 / math.pi),
                         cmd[C_ROLL], cmd[C_PITCH], cmd[C_YAW], dt_att,
                     )  # fmt: skip
                 else:
                     thrust, cr, cp, cy = mellinger_step(
-                        mel_g, mel_s, x[3:7], gyro, cmd[C_SP : C_SP + 13],
+                        mel_g, mel_s, q_est, gyro, cmd[C_SP : C_SP + 13],
                         cmd[C_EST : C_EST + 6], cmd[C_XYABS] > 0.5, dt_att,
                     )  # fmt: skip
                 if thrust <= 0:

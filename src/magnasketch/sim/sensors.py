@@ -10,9 +10,11 @@ the board pose a simulated ``calibrate-board`` measured in that same field (``bo
 an n x n grid, ``flight.board_grid``, or the board origin alone; each point averaged over 1 s, the
 drift then independent of the flight's): what a calibration cannot see, the drone draws with.
 Velocity = truth through the same distortion (the derivative of the estimated position, as a
-Kalman filter fusing those positions reports it) + white noise. Attitude and gyro come from the
-IMU: truth (+ gyro noise, drawn by the vehicle). With ``noise = "none"`` the estimate is the
-truth. Board frame, m, m/s.
+Kalman filter fusing those positions reports it) + white noise. Gyro: truth (+ gyro noise, drawn
+by the vehicle). Attitude: truth + a roll/pitch error (``attitude_error``, rad, about the body x and
+y axes; first-order Gauss-Markov, SD ``attitude_error_deg``, correlation time
+``attitude_error_tau_s``), what the controllers hold level. With ``noise = "none"`` the estimate
+is the truth. Board frame, m, m/s.
 
 The reported covariances come from a per-axis constant-velocity Kalman filter (position, velocity)
 with the firmware's constants (crazyflie-firmware ``kalman_core.c``): a reset sets the diagonals to
@@ -219,6 +221,12 @@ class LighthouseEstimator:
         self._seen = False
         self.lh_active = LH_ALL_ACTIVE if self.visible else 0
         self._last_pos = np.zeros(3)
+        # own stream, so the position noise draws stay those of the same seed without it
+        self._att_rng = rng.spawn(1)[0]
+        self._att_sd = math.radians(cfg.attitude_error_deg) if self.on else 0.0
+        tau = cfg.attitude_error_tau_s
+        self._att_phi = math.exp(-dt / tau) if tau > 0 else 0.0
+        self.attitude_error = self._att_rng.normal(0.0, 1.0, 2) * self._att_sd
 
     @property
     def position_variance(self) -> np.ndarray:
@@ -258,6 +266,7 @@ class LighthouseEstimator:
         Lighthouse status one step on)."""
         pos = np.array(true_pos, float)
         vel = np.array(true_vel, float)
+        self._attitude_step()
         self.visible = self.in_view()
         self._status_step()
         self.cov.step(self.visible)
@@ -285,6 +294,14 @@ class LighthouseEstimator:
         self._hist.append((pos, vel))
         self.pos, self.vel = self._hist[0]
         return self.pos, self.vel
+
+    def _attitude_step(self) -> None:
+        """Advance the roll/pitch estimate error (rad) one step."""
+        if self._att_sd > 0:
+            k = self._att_phi
+            self.attitude_error = k * self.attitude_error + math.sqrt(1 - k * k) * (
+                self._att_rng.normal(0.0, 1.0, 2) * self._att_sd
+            )
 
     def _status_step(self) -> None:
         """Count this update; publish the status window's base stations at its end."""

@@ -191,7 +191,7 @@ class VirtualCrazyflie(Telemetry, RadioInterface):
         self.x, flags = S.run_ticks(
             self.x, self.p, self.h, k, self.tick, mode, self.cmd, self.att_g, self.att_s,
             self.mel_g, self.mel_s, self.motor_p, sc.motor_tau_s, self.pwm, self.u, noise,
-            self.floor_z, sc.crash_speed_mps, out,
+            self.estimator.attitude_error, self.floor_z, sc.crash_speed_mps, out,
         )  # fmt: skip
         self.tick += k
         if self.pwm.any():
