@@ -209,7 +209,8 @@ class VirtualCrazyflie(VehicleTelemetry, RadioInterface):
         self.x, flags = run_ticks(
             self.x, self.plant, self.h, k, self.tick, mode, self.cmd, self.att_gains,
             self.att_state, self.mel_gains, self.mel_state, self.motor_curve, sim_cfg.motor_tau_s,
-            self.pwm, self.u, noise, self.floor_z, sim_cfg.crash_speed_mps, out,
+            self.pwm, self.u, noise, self.estimator.attitude_error, self.floor_z,
+            sim_cfg.crash_speed_mps, out,
         )  # fmt: skip
         self.tick += k
         if self.pwm.any():
