@@ -44,9 +44,9 @@ def simulate_cmd(
     image and the metrics."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from magnasketch.firmware.interface import CONTROLLERS
     from magnasketch.paper.fly import fly_paper
     from magnasketch.sim.sensors import NOISE_MODELS
-    from magnasketch.sim.vehicle import CONTROLLERS
 
     cfg = get_config(preset, config)
     ctrl = controller or cfg.paper.controller

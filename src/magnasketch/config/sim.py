@@ -147,12 +147,12 @@ class SimConfig:
     velocity_noise_mps: float = fld(0.003, "m/s", "white velocity-estimate noise SD per axis")
     gyro_noise_radps: float = fld(0.002, "rad/s", "white gyro noise SD per axis")
     attitude_error_deg: float = fld(
-        0.5,
+        0.0,
         "deg",
         "roll/pitch estimate error SD per axis (the attitude the controllers see minus the true "
-        "one; first-order Gauss-Markov; the Kalman filter has no gyro-bias state): the drone holds "
-        "a true tilt off by this, a slow lateral force the position loop rejects only partly "
-        "(source: docs/calibration.md); 0 = the estimate is the true attitude",
+        "one; first-order Gauss-Markov): the drone holds a true tilt off by this, a slow lateral "
+        "force the position loop rejects only partly; 0 = the estimate is the true attitude "
+        "(the paper's flights: 0.5, docs/calibration.md)",
     )
     attitude_error_tau_s: float = fld(1.5, "s", "correlation time of that error")
     estimate_delay_s: float = fld(0.0, "s", "age of the position estimate the controller uses")
@@ -187,7 +187,13 @@ class SimConfig:
         200, "", "sim-server: the firmware's CRTP transmit queue; log packets beyond it are dropped"
     )
 
-    # --- ground, crash ---
+    # --- ground, room, crash ---
+    room_min_m: tuple[float, float, float] = fld(
+        (-2.5, -2.5, -0.1), "m", "the room the virtual drone flies in (board frame): walls, floor"
+    )
+    room_max_m: tuple[float, float, float] = fld(
+        (2.5, 2.5, 2.5), "m", "the room's other walls and its ceiling; hitting them is a crash"
+    )
     floor_z_m: float = fld(
         -0.008, "m", "CoM height r_z of a drone standing on the board (stylus arm retracted)"
     )

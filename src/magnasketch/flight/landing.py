@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 
+from magnasketch.firmware.supervisor import HL_ACTIVE
 from magnasketch.flight.backend import LinkLost
-from magnasketch.flight.preflight import HL_ACTIVE
 from magnasketch.model.attitude import yaw_wxyz
 
 HANDOVER_GAP_S = 0.05

@@ -21,17 +21,21 @@ import numpy as np
 
 from magnasketch.config import Config
 from magnasketch.errors import UserError
+from magnasketch.firmware.interface import CONTROLLERS
+from magnasketch.firmware.supervisor import (  # the supervisor.info bits (supervisor.c)
+    CAN_BE_ARMED,
+    CAN_FLY,
+    IS_ARMED,
+    IS_CRASHED,
+    IS_FLYING,
+    IS_LOCKED,
+    IS_TUMBLED,
+)
 from magnasketch.flight.backend import Backend, Telemetry
 
-CONTROLLERS = {"pid": 1, "mellinger": 2}
-"""``stabilizer.controller`` values."""
 STEADY_SHARE = 0.1
 """The position variances must vary less than this share of the limit while settling."""
 
-# supervisor.info bits (crazyflie-firmware supervisor.c)
-CAN_BE_ARMED, IS_ARMED, AUTO_ARM, CAN_FLY, IS_FLYING, IS_TUMBLED, IS_LOCKED, IS_CRASHED, HL_ACTIVE = (
-    1 << i for i in range(9)
-)
 
 ASSUMED_GAINS: dict[str, tuple[str, int]] = {
     **{f"ctrlMel.{n}": ("mel_pos_xy", i) for i, n in enumerate(("kp_xy", "kd_xy", "ki_xy",

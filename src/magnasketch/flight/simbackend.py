@@ -53,8 +53,7 @@ def estimate_telemetry(vehicle: Any, t_s: float) -> Telemetry:
         motors=np.asarray(vehicle.motors(), float),
         lh_status=float(g("lighthouse.status", math.nan)),
         lh_active=float(g("lighthouse.bsActive", math.nan)),
-        supervisor=float(vehicle.supervisor_info()) if hasattr(vehicle, "supervisor_info")
-        else math.nan,
+        supervisor=float(vehicle.supervisor_info()),
     )
 
 
@@ -122,9 +121,8 @@ class SimBackend:
             return None
 
     def supervisor_info(self) -> int | None:
-        """The vehicle's supervisor bitfield (None for a vehicle without a supervisor)."""
-        fn = getattr(self.vehicle, "supervisor_info", None)
-        return None if fn is None else int(fn())
+        """The vehicle's supervisor bitfield."""
+        return int(self.vehicle.supervisor_info())
 
     def arm(self, do_arm: bool) -> None:
         """Arming request to the vehicle's supervisor."""

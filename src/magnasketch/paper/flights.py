@@ -26,6 +26,9 @@ PAPER_FLIGHTS: dict[str, dict[str, object]] = {
     "sim": {
         **PAPER_FIRMWARE,
         "board_calibration": "origin",  # its x/y/z offsets, "measured before run" at the origin
+        # the slow lateral disturbance its logs show (docs/calibration.md, distance to the path);
+        # not yet a default: our drawing does not withstand it (docs/accuracy.md)
+        "attitude_error_deg": 0.5,
     },
     "paper": {
         "hold_height_m": 0.018,  # its scripts hold at (and the HL baseline approaches) +18 mm

@@ -29,7 +29,7 @@ of ``cfg.board`` centred on the origin. Commands arriving through the simulated 
 at the next 10 ms firmware frame (plus ``sim.radio_latency_s``/``radio_jitter_s``; streamed
 setpoints are lost with probability ``sim.radio_loss``). Crash rules: tilt beyond
 ``sim.crash_tilt_deg``, board normal force beyond ``sim.crash_normal_force_N``, landing gear
-hitting the board faster than ``sim.crash_speed_mps``, leaving ``flight.volume_min/max_m``; after
+hitting the board faster than ``sim.crash_speed_mps``, hitting the room (``sim.room_min/max_m``); after
 a crash the motors stay off and ``status`` says why.
 
 The supervisor (:mod:`magnasketch.firmware.supervisor`) runs every 10 ms: with
@@ -223,7 +223,7 @@ class VirtualCrazyflie(VehicleTelemetry, RadioInterface):
             self._check_crash(flags, float(out[:, O_NORMAL].max()))
 
     def _check_crash(self, flags: int, normal: float) -> None:
-        sim_cfg, flight_cfg = self.cfg.sim, self.cfg.flight
+        sim_cfg = self.cfg.sim
         reason = ""
         if flags & F_CRASH_FLOOR:
             reason = "hit the board too fast (landing gear)"
@@ -231,10 +231,8 @@ class VirtualCrazyflie(VehicleTelemetry, RadioInterface):
             reason = f"hit the board hard ({normal:.1f} N)"
         elif self.tilt_deg() > sim_cfg.crash_tilt_deg:
             reason = f"flipped (tilt {self.tilt_deg():.0f} deg)"
-        elif np.any(self.x[0:3] < np.array(flight_cfg.volume_min_m) - 0.05) or np.any(
-            self.x[0:3] > np.array(flight_cfg.volume_max_m) + 0.05
-        ):
-            reason = "left the flight volume"
+        elif not self._in_room(self.x[0:3]):
+            reason = "hit the room's walls or ceiling"
         elif not np.all(np.isfinite(self.x)):
             reason = "numerical blow-up"
         if reason:
@@ -341,18 +339,21 @@ class VirtualCrazyflie(VehicleTelemetry, RadioInterface):
         """Write the ink on the board as a PNG (see :class:`magnasketch.sim.inkboard.InkBoard`)."""
         self.board.render_png(path)
 
+    def _in_room(self, pos: np.ndarray) -> bool:
+        """Is the board-frame position ``pos`` (m) inside the room the virtual drone flies in?"""
+        sim_cfg = self.cfg.sim
+        p = np.asarray(pos, float)
+        return bool(np.all(p >= sim_cfg.room_min_m) and np.all(p <= sim_cfg.room_max_m))
+
     # ------------------------------------------------------------------ reboot
     def reboot(self) -> None:
         """Power-cycle the drone: motors off, standing level on the board where it is (at its
-        start if it is outside the flight volume), the firmware from scratch (supervisor
+        start if it is outside the room), the firmware from scratch (supervisor
         unlocked, commander and planner idle, controllers and estimator reset, parameters at their
         defaults and then the stored ones, commands in flight lost). The clock and the ink stay."""
-        sim_cfg, flight_cfg = self.cfg.sim, self.cfg.flight
+        sim_cfg = self.cfg.sim
         xy = self.x[0:2].copy()
-        inside = np.all(xy >= np.array(flight_cfg.volume_min_m[:2])) and np.all(
-            xy <= np.array(flight_cfg.volume_max_m[:2])
-        )
-        if not inside or not np.all(np.isfinite(self.x)):
+        if not np.all(np.isfinite(self.x)) or not self._in_room([*xy, 0.0]):
             xy = np.array(self.start_xy)
         yaw = self._yaw_true() if np.all(np.isfinite(self.x[3:7])) else 0.0
         self.x = np.zeros(13)
