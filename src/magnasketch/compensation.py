@@ -15,17 +15,14 @@ z loop already holds the preload.
 from __future__ import annotations
 
 import dataclasses
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from magnasketch.config import Config
 from magnasketch.errors import UserError
 from magnasketch.filters import moving_average
-from magnasketch.flight.simbackend import SimBackend
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES
 from magnasketch.reference import Reference
 from magnasketch.trajectory import Trajectory
@@ -75,24 +72,25 @@ def lag_steps(target: np.ndarray, actual: np.ndarray, max_lag: int = 150) -> int
     return best
 
 
-class _DrawRows(SimBackend):
-    """The simulator backend, keeping the true body position and stylus tip (board frame, m) of
-    every tick the flight sequence logs in the draw phase: ``rows`` (n, 5) x, y, z, tip x, tip y."""
+class _DrawRows:
+    """A flight-log writer that keeps, in memory, the true body position and stylus tip (board
+    frame, m) of every draw-phase row: ``rows`` (n, 5) x, y, z, tip x, tip y."""
 
+    MODE = FLIGHTLOG_HEADER.index("mode")
     COLUMNS = [FLIGHTLOG_HEADER.index(c) for c in ("true_x", "true_y", "true_z", "tip_x", "tip_y")]
 
-    def __init__(self, backend: SimBackend) -> None:
-        super().__init__(backend.vehicle, backend.board)
+    def __init__(self) -> None:
         self.rows: list[list[float]] = []
 
-    def log_row(self, mode: int, t_s: float, sp_pos, sp_vel, tel) -> list[float]:  # noqa: ANN001
-        """The simulator's row, kept if ``mode`` is the draw phase."""
-        row = super().log_row(mode, t_s, sp_pos, sp_vel, tel)
-        if mode == MODES.index("draw"):
-            # at the log file's precision (FlightLogWriter's 7 significant digits), as the learning
+    def write(self, row: list[float]) -> None:
+        """Keep ``row`` if it is of the draw phase."""
+        if row[self.MODE] == MODES.index("draw"):
+            # at a log file's precision (FlightLogWriter's 7 significant digits), as the learning
             # saw them when it read the log back: the learned setpoints stay as they were
             self.rows.append([float(f"{row[i]:.7g}") for i in self.COLUMNS])
-        return row
+
+    def close(self) -> None:
+        """Nothing to close."""
 
 
 def fly_in_sim(traj: Trajectory, cfg: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -105,13 +103,10 @@ def fly_in_sim(traj: Trajectory, cfg: Config) -> tuple[np.ndarray, np.ndarray]:
 
     quiet = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, noise="none"))
     start = (float(traj.pos[0, 0]), float(traj.pos[0, 1]))
-    sim = make_backend("sim://", quiet, BoardPose(), seed=0, start_xy=start)
-    assert isinstance(sim, SimBackend)
-    backend = _DrawRows(sim)
-    with tempfile.TemporaryDirectory(prefix="magnasketch-ilc-") as tmp:
-        # the sequence needs a log file; the rows it logs are taken from the backend instead
-        FlightSequence(backend, traj, quiet, Path(tmp) / "log.csv").run()
-    y = np.array(backend.rows, float).reshape(-1, 5)
+    backend = make_backend("sim://", quiet, BoardPose(), seed=0, start_xy=start)
+    rows = _DrawRows()
+    FlightSequence(backend, traj, quiet, None, log_writer=rows).run()
+    y = np.array(rows.rows, float).reshape(-1, 5)
     if len(y) < len(traj):  # the run ended early: pad with the last position
         last = y[-1:] if len(y) else np.c_[traj.pos[:1], traj.pos[:1, 0:2]]
         y = np.vstack([y, np.repeat(last, len(traj) - len(y), axis=0)])

@@ -83,20 +83,22 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
 
     ``profile``: ``ours`` (above), or the paper's ``paper`` / ``paper-hl``
     (:mod:`magnasketch.flight.paper_profile`; for ``paper-hl`` the waypoints are ``traj.pos``).
-    ``progress(elapsed_s)`` is called with every log row."""
+    ``progress(elapsed_s)`` is called with every log row. ``log_writer``: instead of a file at
+    ``log_path``, any object with ``write(row)`` and ``close()`` that takes the log rows."""
 
     def __init__(
         self,
         backend: Backend,
         traj: Trajectory,
         cfg: Config,
-        log_path: str | Path,
+        log_path: str | Path | None,
         *,
         controller: str | None = None,
         on_event: Callable[[str], None] | None = None,
         online: Any = None,
         profile: str = "ours",
         progress: Callable[[float], None] | None = None,
+        log_writer: Any = None,
     ) -> None:
         if profile not in PROFILES:
             raise UserError(f"unknown flight profile {profile!r}: use one of {', '.join(PROFILES)}")
@@ -106,11 +108,12 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
         self.fc = cfg.flight
         self.profile = profile
         self._progress = progress
+        self._log_writer = log_writer
         ours = profile == "ours"
         self.controller = controller or (self.fc.controller if ours else cfg.paper.controller)
         if self.controller not in CONTROLLERS:
             raise UserError(f"unknown controller {self.controller!r}: use 'pid' or 'mellinger'")
-        self.log_path = Path(log_path)
+        self.log_path = Path(log_path) if log_path is not None else None
         self.dt = traj.dt if ours else 0.01
         self._monitored = ours
         self._abort_reason: str | None = None
@@ -160,7 +163,7 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
             self._check_paper()
         self.backend.connect()
         try:
-            self._log = ThreadedLogWriter(self.log_path)
+            self._log = self._log_writer or ThreadedLogWriter(self.log_path)
         except BaseException:
             self.backend.close()
             raise
