@@ -24,25 +24,25 @@ class LandingSteps:
         """Lift off the board, streamed (no mode change, so no PID reset in contact). If the
         magnet still holds the stylus after ``lift_timeout_s``, land in place instead of dragging
         the drone sideways."""
-        fc = self.fc
+        flight_cfg = self.flight_cfg
         p0 = np.asarray(self._sp_pos, float).copy()
         if not np.all(np.isfinite(p0)):
             p0 = self._latest().pos.copy()
         self._sp_pos = p0
         self._sp_yaw = yaw_wxyz(self.traj.quat[-1])
-        target = self._inside_volume(p0 + [0.0, 0.0, fc.lift_height_m])
-        self._move(mode, target, self._sp_yaw, fc.lift_speed_mps, abortable=False)
+        target = self._inside_volume(p0 + [0.0, 0.0, flight_cfg.lift_height_m])
+        self._move(mode, target, self._sp_yaw, flight_cfg.lift_speed_mps, abortable=False)
         # the magnet and the stylus arm hold the drone on the board until the position integrators
         # build up: keep the target until it is clear, so the next move does not drag the stylus
         clear_z = p0[2] + 0.5 * (target[2] - p0[2])
-        t_end = self.backend.clock() + fc.lift_timeout_s
+        t_end = self.backend.clock() + flight_cfg.lift_timeout_s
         while self._latest().pos[2] < clear_z and self.backend.clock() < t_end:
             self._hold_here(mode, 0.1)
         self._streaming = False
         if self._latest().pos[2] < clear_z:
             self._land_in_place = True
             self._event(
-                f"{mode}: still on the board after {fc.lift_timeout_s:g} s (the magnet holds the "
+                f"{mode}: still on the board after {flight_cfg.lift_timeout_s:g} s (the magnet holds the "
                 "stylus): landing in place"
             )
             return
@@ -56,22 +56,22 @@ class LandingSteps:
         p = np.asarray(self._sp_pos, float)
         if not np.all(np.isfinite(p)):
             p = self._latest().pos.copy()
-        target = p + [0.0, 0.0, self.fc.lift_height_m]
-        target[2] = max(target[2], self._start[2] + self.fc.lift_height_m)
-        self._move("abort", self._inside_volume(target), self._sp_yaw, self.fc.goto_speed_mps,
+        target = p + [0.0, 0.0, self.flight_cfg.lift_height_m]
+        target[2] = max(target[2], self._start[2] + self.flight_cfg.lift_height_m)
+        self._move("abort", self._inside_volume(target), self._sp_yaw, self.flight_cfg.goto_speed_mps,
                    abortable=False)  # fmt: skip
 
     def _inside_volume(self, p_board: np.ndarray) -> np.ndarray:
         """``p_board`` moved (in the world frame) into the flight volume."""
         w = self.backend.board.pos_to_world(p_board)
-        w = np.clip(w, np.asarray(self.fc.volume_min_m), np.asarray(self.fc.volume_max_m))
+        w = np.clip(w, np.asarray(self.flight_cfg.volume_min_m), np.asarray(self.flight_cfg.volume_max_m))
         return self.backend.board.pos_to_board(w)
 
     def _land(self) -> None:
         """Streamed above the landing point (unless landing in place); there the high-level
         landing, the notify-stop 50 ms later, and the high-level stop once the estimate is on
         the ground."""
-        fc = self.fc
+        flight_cfg = self.flight_cfg
         here = np.asarray(self._sp_pos, float)
         if not np.all(np.isfinite(here)):
             here = self._latest().pos.copy()
@@ -79,14 +79,14 @@ class LandingSteps:
         if self._land_in_place:
             xy = here[:2]
         else:
-            xy = self._start[:2] if fc.land_at_takeoff else np.asarray(fc.landing_xy_m, float)
-            z_to = float(self._start[2] + fc.takeoff_height_m)
+            xy = self._start[:2] if flight_cfg.land_at_takeoff else np.asarray(flight_cfg.landing_xy_m, float)
+            z_to = float(self._start[2] + flight_cfg.takeoff_height_m)
             above = np.array([xy[0], xy[1], max(z_to, float(here[2]))])
-            self._move("goto", above, self._sp_yaw, fc.goto_speed_mps, abortable=False)
+            self._move("goto", above, self._sp_yaw, flight_cfg.goto_speed_mps, abortable=False)
         # the touch-down is the high-level commander's: once sent, a landing ends on the ground
         # with the motors stopped by the drone itself, whatever happens to the link
         tel = self._latest()
-        dur = max(float(tel.pos[2] - self._start[2]) / fc.land_speed_mps, 0.5)
+        dur = max(float(tel.pos[2] - self._start[2]) / flight_cfg.land_speed_mps, 0.5)
         self._mode = "land"
         self.backend.hl_land(float(self._start[2]), dur)
         self._handed_over = True
@@ -97,10 +97,10 @@ class LandingSteps:
         self._sp_vel = np.full(3, math.nan)
         self._event(f"land: {dur:.2f} s (high-level, keeping the heading)")
         self._confirm_landing(dur)
-        self._wait(dur + fc.settle_s)
+        self._wait(dur + flight_cfg.settle_s)
         self._mode = "landed"
         t_end = self.backend.clock() + 5.0
-        while self._latest().pos[2] > self._start[2] + fc.landed_height_m:
+        while self._latest().pos[2] > self._start[2] + flight_cfg.landed_height_m:
             if self.backend.clock() > t_end:
                 self._event("still above the landing height 5 s after the landing: not sending "
                             "the stop (the drone stops its motors when its landing ends)")  # fmt: skip

@@ -26,7 +26,7 @@ class GroundSteps:
 
     def _prepare(self) -> Telemetry:
         """Parameters, estimator, live checks, supervisor and arming; returns the start sample."""
-        backend, fc, traj = self.backend, self.fc, self.traj
+        backend, flight_cfg, traj = self.backend, self.flight_cfg, self.traj
         self._params.read(backend, self.cfg)
         for w in self._params.warnings:
             self._event(f"warning: {w}")
@@ -42,7 +42,7 @@ class GroundSteps:
         self._sp_yaw = yaw_xyzw(tel.quat_xyzw)
         check_start(backend.board.pos_to_world(tel.pos), tel.vbat, self.cfg)
         check_trajectory(traj, self.cfg, backend.board, backend.board.pos_to_world(tel.pos))
-        if fc.upload:  # on the ground: refuse what cannot be uploaded before taking off
+        if flight_cfg.upload:  # on the ground: refuse what cannot be uploaded before taking off
             from magnasketch.flight import ppoly
 
             if not backend.can_upload() or backend.board != BoardPose():
@@ -50,7 +50,7 @@ class GroundSteps:
                     "uploading a trajectory is simulated only (built-in drone, board frame): "
                     "stream it (the default)"
                 )
-            self._pieces = ppoly.fit(traj.t, traj.command_pos, fc.upload_tol_m)
+            self._pieces = ppoly.fit(traj.t, traj.command_pos, flight_cfg.upload_tol_m)
         self._arm()
         return tel
 

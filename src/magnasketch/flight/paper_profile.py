@@ -64,9 +64,9 @@ class PaperSteps:
 
     def _check_paper(self) -> None:
         """Refuse what the paper's sequence cannot fly: outside the volume, not 100 Hz."""
-        fc = self.cfg.flight
+        flight_cfg = self.cfg.flight
         what = "trajectory" if self.profile == "paper" else "reference"
-        volume_check(self.traj.pos, np.array(fc.volume_min_m), np.array(fc.volume_max_m), what)
+        volume_check(self.traj.pos, np.array(flight_cfg.volume_min_m), np.array(flight_cfg.volume_max_m), what)
         if self.profile == "paper" and abs(self.traj.dt - LOG_PERIOD_S) > 1e-6:
             raise UserError(
                 f"trajectory step is {self.traj.dt:g} s; the sequence streams at 100 Hz: "

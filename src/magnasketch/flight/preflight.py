@@ -91,12 +91,12 @@ class ParamPlan:
     @classmethod
     def for_flight(cls, cfg: Config, controller: str) -> ParamPlan:
         """What the flight needs on the drone for ``controller`` ('pid' or 'mellinger')."""
-        fc = cfg.flight
+        flight_cfg = cfg.flight
         writes: dict[str, float] = {"stabilizer.controller": float(CONTROLLERS[controller])}
-        if fc.thrust_base_pwm > 0:
-            writes["posCtlPid.thrustBase"] = float(int(round(fc.thrust_base_pwm)))
+        if flight_cfg.thrust_base_pwm > 0:
+            writes["posCtlPid.thrustBase"] = float(int(round(flight_cfg.thrust_base_pwm)))
         if controller == "mellinger":
-            mass = fc.mellinger_mass_kg if fc.mellinger_mass_kg > 0 else cfg.model.mass_kg
+            mass = flight_cfg.mellinger_mass_kg if flight_cfg.mellinger_mass_kg > 0 else cfg.model.mass_kg
             writes["ctrlMel.mass"] = float(mass)
         return cls(writes)
 
@@ -173,18 +173,18 @@ def wait_estimator(
     """Reset the estimator and wait until the position fix has been good for
     ``flight.estimator_settle_s`` (steady variances too). ``tick`` waits for and returns the next
     sample. Raises UserError, with the last reason, after ``flight.estimator_timeout_s``."""
-    fc = cfg.flight
+    flight_cfg = cfg.flight
     backend.set_param("kalman.resetEstimation", 1)
     tick()
     backend.set_param("kalman.resetEstimation", 0)
-    t_end = backend.clock() + fc.estimator_timeout_s
+    t_end = backend.clock() + flight_cfg.estimator_timeout_s
     good_since: float | None = None
     var_lo = var_hi = np.zeros(3)
     why = "no telemetry"
     tel = tick()
     while keep_waiting():
         tel = tick()
-        why = positioning_ok(tel, fc.estimator_var_max_m2) or ""
+        why = positioning_ok(tel, flight_cfg.estimator_var_max_m2) or ""
         now = backend.clock()
         if why:
             good_since = None
@@ -192,13 +192,13 @@ def wait_estimator(
             good_since, var_lo, var_hi = now, tel.var.copy(), tel.var.copy()
         else:
             var_lo, var_hi = np.minimum(var_lo, tel.var), np.maximum(var_hi, tel.var)
-            if np.any(var_hi - var_lo >= STEADY_SHARE * fc.estimator_var_max_m2):
+            if np.any(var_hi - var_lo >= STEADY_SHARE * flight_cfg.estimator_var_max_m2):
                 good_since = None
-            elif now - good_since >= fc.estimator_settle_s:
+            elif now - good_since >= flight_cfg.estimator_settle_s:
                 return tel
         if now > t_end:
             raise UserError(
-                f"position estimator not converged after {fc.estimator_timeout_s:g} s ({why}): "
+                f"position estimator not converged after {flight_cfg.estimator_timeout_s:g} s ({why}): "
                 "check the positioning system (base stations visible, drone still) and retry"
             )
     return tel

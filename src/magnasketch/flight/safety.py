@@ -64,7 +64,7 @@ def check_trajectory(
     traj: Trajectory, cfg: Config, board: BoardPose, start_world_m: np.ndarray | None = None
 ) -> FlightPlan:
     """Every check that needs no drone. ``start_world_m`` (the take-off point) if already known."""
-    fc = cfg.flight
+    flight_cfg = cfg.flight
     n = len(traj)
     if n < 2:
         raise UserError("the trajectory needs at least two rows")
@@ -72,10 +72,10 @@ def check_trajectory(
     if not all(np.all(np.isfinite(a)) for a in arrays):
         raise UserError("the trajectory holds NaN or infinite values: regenerate it")
     dt = traj.dt
-    if not fc.min_dt_s <= dt <= fc.max_dt_s:
+    if not flight_cfg.min_dt_s <= dt <= flight_cfg.max_dt_s:
         raise UserError(
             f"the trajectory is sampled every {dt * 1000:.1f} ms; setpoints must come every "
-            f"{fc.min_dt_s * 1000:.0f}-{fc.max_dt_s * 1000:.0f} ms: resample it"
+            f"{flight_cfg.min_dt_s * 1000:.0f}-{flight_cfg.max_dt_s * 1000:.0f} ms: resample it"
         )
     qn = np.linalg.norm(traj.quat, axis=1)
     if np.any(np.abs(qn - 1.0) > 0.05):
@@ -88,11 +88,11 @@ def check_trajectory(
 
     fd_speed = np.linalg.norm(np.diff(traj.pos, axis=0), axis=1) / dt
     speed = max(float(np.max(np.linalg.norm(traj.vel, axis=1))), float(np.max(fd_speed)))
-    if speed > fc.max_speed_mps:
+    if speed > flight_cfg.max_speed_mps:
         i = int(np.argmax(np.linalg.norm(traj.vel, axis=1)))
         raise UserError(
             f"the trajectory reaches {speed:.2f} m/s (near t = {traj.t[i]:.2f} s), above the "
-            f"limit flight.max_speed_mps = {fc.max_speed_mps:g}: slow the drawing down"
+            f"limit flight.max_speed_mps = {flight_cfg.max_speed_mps:g}: slow the drawing down"
         )
     g = cfg.model.gravity_mps2
     thrust_dir = traj.acc + np.array([0.0, 0.0, g])
@@ -100,11 +100,11 @@ def check_trajectory(
         np.arctan2(np.linalg.norm(thrust_dir[:, :2], axis=1), np.maximum(thrust_dir[:, 2], 1e-9))
     )
     tilt = np.maximum(tilt_deg(normalized(traj.quat)), acc_tilt)
-    if float(tilt.max()) > fc.max_tilt_deg:
+    if float(tilt.max()) > flight_cfg.max_tilt_deg:
         i = int(np.argmax(tilt))
         raise UserError(
             f"the trajectory tilts {tilt[i]:.1f} deg at t = {traj.t[i]:.2f} s, above the limit "
-            f"flight.max_tilt_deg = {fc.max_tilt_deg:g}: slow the drawing down"
+            f"flight.max_tilt_deg = {flight_cfg.max_tilt_deg:g}: slow the drawing down"
         )
     for name, arr in (("position", pos_w), ("velocity", vel_w), ("acceleration", acc_w)):
         if float(np.max(np.abs(arr))) > INT16_LIMIT:
@@ -132,50 +132,50 @@ def check_trajectory(
 
     if traj.command is not None:
         lead = float(np.max(np.linalg.norm(traj.command - traj.pos, axis=1)))
-        if lead > fc.max_command_offset_m:
+        if lead > flight_cfg.max_command_offset_m:
             raise UserError(
                 f"the compensated setpoints run up to {lead * 100:.1f} cm from the trajectory, more "
-                f"than flight.max_command_offset_m = {fc.max_command_offset_m:g}: draw slower"
+                f"than flight.max_command_offset_m = {flight_cfg.max_command_offset_m:g}: draw slower"
             )
     first, last = traj.pos[0], traj.pos[-1]
-    hover_z = float(max(first[2] + fc.approach_height_m, last[2] + fc.lift_height_m))
+    hover_z = float(max(first[2] + flight_cfg.approach_height_m, last[2] + flight_cfg.lift_height_m))
     pts = [pos_w, board.pos_to_world(traj.command_pos),
            board.pos_to_world(np.array([[*first[:2], hover_z], [*last[:2], hover_z]]))]  # fmt: skip
-    if not fc.land_at_takeoff:
+    if not flight_cfg.land_at_takeoff:
         pts.append(
-            board.pos_to_world(np.array([[*fc.landing_xy_m, 0.0], [*fc.landing_xy_m, hover_z]]))
+            board.pos_to_world(np.array([[*flight_cfg.landing_xy_m, 0.0], [*flight_cfg.landing_xy_m, hover_z]]))
         )
     if start_world_m is not None:
         s = np.asarray(start_world_m, float)
-        pts.append(np.array([s, s + [0.0, 0.0, fc.takeoff_height_m]]))
-        hover_z = max(hover_z, float(board.pos_to_board(s)[2] + fc.takeoff_height_m))
+        pts.append(np.array([s, s + [0.0, 0.0, flight_cfg.takeoff_height_m]]))
+        hover_z = max(hover_z, float(board.pos_to_board(s)[2] + flight_cfg.takeoff_height_m))
     allp = np.vstack(pts)
     lo, hi = allp.min(0), allp.max(0)
-    vmin, vmax = np.asarray(fc.volume_min_m), np.asarray(fc.volume_max_m)
+    vmin, vmax = np.asarray(flight_cfg.volume_min_m), np.asarray(flight_cfg.volume_max_m)
     bad = (lo < vmin - 1e-9) | (hi > vmax + 1e-9)
     if np.any(bad):
         ax = "xyz"[int(np.argmax(bad))]
         raise UserError(
             f"the flight would use {ax} from {lo['xyz'.index(ax)]:+.3f} to "
             f"{hi['xyz'.index(ax)]:+.3f} m (world frame), outside the flight volume "
-            f"{fc.volume_min_m} .. {fc.volume_max_m}: move the board (--board) or widen "
+            f"{flight_cfg.volume_min_m} .. {flight_cfg.volume_max_m}: move the board (--board) or widen "
             "flight.volume_min_m / volume_max_m"
         )
 
     draw_s = float(traj.t[-1] - traj.t[0])
     hl = (
-        fc.takeoff_height_m / fc.takeoff_speed_mps
-        + 2 * 0.5 / fc.goto_speed_mps  # a rough allowance for the moves to and from the board
-        + fc.approach_height_m / fc.descend_speed_mps
-        + fc.lift_height_m / fc.goto_speed_mps
-        + hover_z / fc.land_speed_mps
-        + 5 * fc.settle_s
+        flight_cfg.takeoff_height_m / flight_cfg.takeoff_speed_mps
+        + 2 * 0.5 / flight_cfg.goto_speed_mps  # a rough allowance for the moves to and from the board
+        + flight_cfg.approach_height_m / flight_cfg.descend_speed_mps
+        + flight_cfg.lift_height_m / flight_cfg.goto_speed_mps
+        + hover_z / flight_cfg.land_speed_mps
+        + 5 * flight_cfg.settle_s
     )
     return FlightPlan(
         n_setpoints=n,
         dt_s=dt,
         draw_s=draw_s,
-        total_s=draw_s + fc.hold_s + hl,
+        total_s=draw_s + flight_cfg.hold_s + hl,
         volume_min_m=tuple(float(v) for v in lo),  # type: ignore[arg-type]
         volume_max_m=tuple(float(v) for v in hi),  # type: ignore[arg-type]
         max_speed_mps=speed,
@@ -188,15 +188,15 @@ def check_trajectory(
 
 def check_start(est_world_m: np.ndarray, vbat_V: float, cfg: Config) -> None:
     """Live checks before take-off: battery and the start position inside the volume."""
-    fc = cfg.flight
-    if not vbat_V >= fc.min_battery_V:
+    flight_cfg = cfg.flight
+    if not vbat_V >= flight_cfg.min_battery_V:
         raise UserError(
-            f"battery at {vbat_V:.2f} V, below flight.min_battery_V = {fc.min_battery_V:g} V: "
+            f"battery at {vbat_V:.2f} V, below flight.min_battery_V = {flight_cfg.min_battery_V:g} V: "
             "charge or swap the battery"
         )
     p = np.asarray(est_world_m, float)
-    top = p + [0.0, 0.0, fc.takeoff_height_m]
-    vmin, vmax = np.asarray(fc.volume_min_m), np.asarray(fc.volume_max_m)
+    top = p + [0.0, 0.0, flight_cfg.takeoff_height_m]
+    vmin, vmax = np.asarray(flight_cfg.volume_min_m), np.asarray(flight_cfg.volume_max_m)
     if not (np.all(p >= vmin) and np.all(top <= vmax)):
         raise UserError(
             f"the drone is at ({p[0]:+.3f}, {p[1]:+.3f}, {p[2]:+.3f}) m: taking off from there "
@@ -218,27 +218,27 @@ class FlightMonitor:
         """Check one telemetry sample taken at time ``t_s`` (s): volume, battery and, with
         ``tel``, the position fix (no base station for ``positioning_timeout_s``, or a position
         variance above ``estimator_var_max_m2``)."""
-        fc = self.cfg.flight
+        flight_cfg = self.cfg.flight
         if tel is not None:
-            why = positioning_ok(tel, fc.estimator_var_max_m2)
+            why = positioning_ok(tel, flight_cfg.estimator_var_max_m2)
             if why is None or why.startswith("no position variance"):
                 self._no_fix_since = None
             elif self._no_fix_since is None:
                 self._no_fix_since = t_s
-            elif t_s - self._no_fix_since >= fc.positioning_timeout_s:
+            elif t_s - self._no_fix_since >= flight_cfg.positioning_timeout_s:
                 return f"position fix lost: {why}"
         p = np.asarray(est_world_m, float)
-        m = fc.volume_margin_m
+        m = flight_cfg.volume_margin_m
         if np.all(np.isfinite(p)) and (
-            np.any(p < np.asarray(fc.volume_min_m) - m)
-            or np.any(p > np.asarray(fc.volume_max_m) + m)
+            np.any(p < np.asarray(flight_cfg.volume_min_m) - m)
+            or np.any(p > np.asarray(flight_cfg.volume_max_m) + m)
         ):
             return f"position estimate ({p[0]:+.3f}, {p[1]:+.3f}, {p[2]:+.3f}) m left the flight volume"
-        if math.isfinite(vbat_V) and vbat_V < fc.min_battery_V:
+        if math.isfinite(vbat_V) and vbat_V < flight_cfg.min_battery_V:
             if self._low_since is None:
                 self._low_since = t_s
-            elif t_s - self._low_since >= fc.battery_sustain_s:
-                return f"battery low ({vbat_V:.2f} V < {fc.min_battery_V:g} V)"
+            elif t_s - self._low_since >= flight_cfg.battery_sustain_s:
+                return f"battery low ({vbat_V:.2f} V < {flight_cfg.min_battery_V:g} V)"
         else:
             self._low_since = None
         return None

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -38,13 +37,14 @@ from magnasketch.flight.landing import LandingSteps
 from magnasketch.flight.logthread import ThreadedLogWriter
 from magnasketch.flight.moves import min_jerk, move_duration, yaw_quat_xyzw
 from magnasketch.flight.onground import GroundSteps
-from magnasketch.flight.pacing import PacingStats, pacing_stats
+from magnasketch.flight.pacing import pacing_stats
 from magnasketch.flight.paper_profile import PROFILES, PaperSteps
 from magnasketch.flight.preflight import (
     CONTROLLERS,
     ParamPlan,
 )
-from magnasketch.flight.safety import FlightMonitor, FlightPlan, check_trajectory
+from magnasketch.flight.result import FlightResult
+from magnasketch.flight.safety import FlightMonitor, check_trajectory
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES, REF_COLUMNS
 from magnasketch.model.attitude import yaw_wxyz
 from magnasketch.trajectory import Trajectory
@@ -59,23 +59,6 @@ MONITORED = ("takeoff", "goto", "descend", "hold", "draw")
 
 class _Abort(Exception):
     """Internal: leave the drawing and land."""
-
-
-@dataclass
-class FlightResult:
-    """How a flight ended. status: 'landed' (completed), 'aborted' (landed early, or never took
-    off), 'link_lost'."""
-
-    status: str
-    reason: str = ""
-    plan: FlightPlan | None = None
-    pacing: PacingStats | None = None
-    rows: int = 0
-    skipped_setpoints: int = 0
-    took_off: bool = False
-    events: list[tuple[float, str]] = field(default_factory=list)
-    log_packets_dropped: int = 0
-    params: list[str] = field(default_factory=list)
 
 
 class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
@@ -105,12 +88,12 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
         self.backend = backend
         self.traj = traj
         self.cfg = cfg
-        self.fc = cfg.flight
+        self.flight_cfg = cfg.flight
         self.profile = profile
         self._progress = progress
         self._log_writer = log_writer
         ours = profile == "ours"
-        self.controller = controller or (self.fc.controller if ours else cfg.paper.controller)
+        self.controller = controller or (self.flight_cfg.controller if ours else cfg.paper.controller)
         if self.controller not in CONTROLLERS:
             raise UserError(f"unknown controller {self.controller!r}: use 'pid' or 'mellinger'")
         self.log_path = Path(log_path) if log_path is not None else None
@@ -202,7 +185,7 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
         if self.profile != "ours":
             self._fly_paper()
             return
-        fc, traj = self.fc, self.traj
+        flight_cfg, traj = self.flight_cfg, self.traj
         self._t0 = self.backend.clock()
         self._next = self._t0
         self._mode = "idle"
@@ -212,19 +195,19 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
             return
         first, last = traj.pos[0], traj.pos[-1]
         yaw0 = yaw_wxyz(traj.quat[0])
-        z_to = float(self._start[2] + fc.takeoff_height_m)
-        hover_z = max(first[2] + fc.approach_height_m, last[2] + fc.lift_height_m, z_to)
+        z_to = float(self._start[2] + flight_cfg.takeoff_height_m)
+        hover_z = max(first[2] + flight_cfg.approach_height_m, last[2] + flight_cfg.lift_height_m, z_to)
         self._sp_pos = self._start.copy()
         try:
             self._airborne = self.result.took_off = True
-            self._move("takeoff", [*self._start[:2], z_to], self._sp_yaw, fc.takeoff_speed_mps)
+            self._move("takeoff", [*self._start[:2], z_to], self._sp_yaw, flight_cfg.takeoff_speed_mps)
             if not self._left_ground():
                 return
-            self._move("goto", [first[0], first[1], hover_z], yaw0, fc.goto_speed_mps)
-            approach = first + [0.0, 0.0, fc.approach_height_m]
+            self._move("goto", [first[0], first[1], hover_z], yaw0, flight_cfg.goto_speed_mps)
+            approach = first + [0.0, 0.0, flight_cfg.approach_height_m]
             if hover_z > approach[2] + 1e-3:
-                self._move("descend", approach, yaw0, fc.goto_speed_mps)
-            self._move("descend", first, yaw0, fc.descend_speed_mps)
+                self._move("descend", approach, yaw0, flight_cfg.goto_speed_mps)
+            self._move("descend", first, yaw0, flight_cfg.descend_speed_mps)
             self._stream()
             self._lift("lift")
         except _Abort:
@@ -234,8 +217,8 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
     def _left_ground(self) -> bool:
         """After the take-off: has the estimate risen (within ``lift_timeout_s``: the magnet may
         hold the stylus until the height integrator builds up)? If not, stop on the ground."""
-        need = LEFT_GROUND_FRACTION * self.fc.takeoff_height_m
-        t_end = self.backend.clock() + self.fc.lift_timeout_s
+        need = LEFT_GROUND_FRACTION * self.flight_cfg.takeoff_height_m
+        t_end = self.backend.clock() + self.flight_cfg.lift_timeout_s
         while self._latest().pos[2] - self._start[2] < need and self.backend.clock() < t_end:
             self._hold_here("takeoff", 0.1)
             if self._abort_reason is not None:
@@ -245,7 +228,7 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
             return True
         self.request_abort(
             f"the drone did not leave the ground (it rose {rise * 100:.1f} cm of "
-            f"{self.fc.takeoff_height_m * 100:.0f} cm): check that it is armed, its propellers "
+            f"{self.flight_cfg.takeoff_height_m * 100:.0f} cm): check that it is armed, its propellers "
             "and battery, and that nothing holds it"
         )
         self.result.took_off = False
@@ -262,7 +245,7 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
         target = np.asarray(target, float)
         dur = move_duration(p0, target, speed)
         sp = min_jerk(p0, target, self._sp_yaw, yaw, dur, self.dt,
-                      self.fc.settle_s if settle else 0.0)  # fmt: skip
+                      self.flight_cfg.settle_s if settle else 0.0)  # fmt: skip
         self._event(
             f"{mode}: {dur:.2f} s to ({target[0]:+.3f}, {target[1]:+.3f}, {target[2]:+.3f})"
         )
@@ -280,16 +263,16 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
 
     def _stream(self) -> None:
         """Hold the first sample ``hold_s``, then stream every sample once, deadline-paced."""
-        traj, n_hold = self.traj, int(round(self.fc.hold_s / self.dt))
+        traj, n_hold = self.traj, int(round(self.flight_cfg.hold_s / self.dt))
         idx = np.concatenate([np.zeros(n_hold, int), np.arange(len(traj))])
         vel, acc = traj.vel[idx].copy(), traj.acc[idx].copy()
         vel[:n_hold] = acc[:n_hold] = 0.0
         q_xyzw = np.column_stack([traj.quat[idx, 1:4], traj.quat[idx, 0]])
         modes = ["hold"] * n_hold + ["draw"] * len(traj)
         refs = traj.pos[idx] if traj.command is not None else None
-        rates = traj.rates[idx] if self.fc.send_rates else np.zeros((len(idx), 3))
+        rates = traj.rates[idx] if self.flight_cfg.send_rates else np.zeros((len(idx), 3))
         self._streaming = True  # on the board from here until the lift
-        if self.fc.upload:  # hold as usual, then the drawing runs on the high-level commander
+        if self.flight_cfg.upload:  # hold as usual, then the drawing runs on the high-level commander
             h = slice(0, n_hold)
             self._stream_setpoints(modes[h], traj.command_pos[idx][h], vel[h], acc[h], q_xyzw[h],
                                    rates[h], True, refs[h] if refs is not None else None)  # fmt: skip
@@ -334,7 +317,7 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
             deadline = t_start + k * dt
             b.sleep_until(deadline)
             late = b.clock() - deadline
-            if late > self.fc.max_late_s:  # fell behind: drop samples rather than burst them
+            if late > self.flight_cfg.max_late_s:  # fell behind: drop samples rather than burst them
                 skip = min(int(late / dt), n - 1 - k)
                 if skip > 0:
                     self.result.skipped_setpoints += skip
@@ -375,10 +358,10 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
         if err:
             raise LinkLost(err)
         tel = self.backend.telemetry()
-        if tel is None or now - tel.t_s > self.fc.link_timeout_s:
-            if now - self._t0 > self.fc.link_timeout_s:
+        if tel is None or now - tel.t_s > self.flight_cfg.link_timeout_s:
+            if now - self._t0 > self.flight_cfg.link_timeout_s:
                 age = "never" if tel is None else f"{now - tel.t_s:.2f} s ago"
-                raise LinkLost(f"no telemetry for {self.fc.link_timeout_s:g} s (last {age})")
+                raise LinkLost(f"no telemetry for {self.flight_cfg.link_timeout_s:g} s (last {age})")
         if tel is not None and self._airborne and self._monitored and self._mode in MONITORED:
             fault = self._monitor.fault(now, self.backend.board.pos_to_world(tel.pos), tel.vbat,
                                         tel)  # fmt: skip

@@ -134,9 +134,8 @@ class SimBackend:
 
     def write_ink(self, png: Path, log_csv: Path) -> bool:
         """The simulated board's ink image."""
-        from magnasketch.sim.ink import render_ink
-
-        return render_ink(self.vehicle, png)
+        self.vehicle.render_png(png)
+        return True
 
     def can_upload(self) -> bool:
         """The simulated high-level commander runs uploaded polynomials."""

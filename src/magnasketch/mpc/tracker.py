@@ -16,7 +16,7 @@ import numpy as np
 
 from magnasketch.config import Config
 from magnasketch.errors import SolverError, UserError
-from magnasketch.model import params as P
+from magnasketch.model import params as plant_params
 from magnasketch.model.dynamics import contact_batch, rk4_steps, state_derivative
 from magnasketch.model.dynamics import step_each as rollout_each
 from magnasketch.model.equilibrium import hover
@@ -89,9 +89,9 @@ def build_mpc(
 ) -> tuple[CondensedMPC, LinearModel, np.ndarray]:
     """The cached MPC for ``cfg``: (mpc, linear model about free hover, packed nonlinear params)."""
     m = cfg.model
-    p = P.pack(m)
+    p = plant_params.pack(m)
     x_eq, u_eq = hover(m, z=1.0)
-    lin = linearize(P.without_friction(p), x_eq, u_eq, cfg.mpc.dt_s)
+    lin = linearize(plant_params.without_friction(p), x_eq, u_eq, cfg.mpc.dt_s)
     Q, R = cost_matrices(cfg)
     Qf = dlqr(lin.A, lin.B, Q, R)[1] if cfg.mpc.terminal == "lqr" else 10 * Q
     N = horizon or cfg.mpc.horizon
@@ -121,7 +121,7 @@ def prepare_windows(
     """(base state, targets r, affine offsets c, reference input deviations ur), each padded by
     N + 1 rows past the reference's end (holding its last position at rest). ``xref``: the
     reference's states (:func:`reference_states`) if already built."""
-    p = P.pack(cfg.model)
+    p = plant_params.pack(cfg.model)
     h, N = cfg.mpc.dt_s, mpc.N
     base = lin.x_eq.copy()
     base[0:3] = 0.0
@@ -223,8 +223,8 @@ def track(
     err = np.linalg.norm(X[:, 0:3] - ref.pos, axis=1)
     tip_err = None
     down = ref.pen > 0.5
-    if int(p[P.CONTACT]) == 2 and down.any():
-        ink = contact_batch(X, p)[:, 0:2] - p[[P.TIPX, P.TIPY]]
+    if int(p[plant_params.CONTACT]) == 2 and down.any():
+        ink = contact_batch(X, p)[:, 0:2] - p[[plant_params.TIPX, plant_params.TIPY]]
         tip_err = float(np.linalg.norm(ink[down] - ref.pos[down, 0:2], axis=1).mean())
     m = cfg.model
     sat = int(np.sum(np.any((U <= m.u_min + 1e-9) | (U >= m.u_max - 1e-9), axis=1)))
@@ -254,18 +254,18 @@ def _track_hover(
     """Receding horizon with the cached hover-linearised condensed QP (``windows``: from
     :func:`prepare_windows`)."""
     base, r, c, ur = windows
-    N, T, m_ = mpc.N, len(run.X), mpc
+    N, T = mpc.N, len(run.X)
     warm = np.zeros(4 * N)
     for k in range(T):
         t0 = time.perf_counter()
         if k == 0:
-            g = m_.linear_term(
+            g = mpc.linear_term(
                 difference(run.X[k], base), r[k + 1 : k + 1 + N], c[k : k + N], ur[k : k + N]
             )
-            warm = -(m_.Hinv @ g)
+            warm = -(mpc.Hinv @ g)
         dU, status, it, res = mpc_step(
             run.X[k], base, r[k + 1 : k + 1 + N], c[k : k + N], ur[k : k + N],
-            m_.A, m_.B, m_.Q, m_.Qf, m_.R, m_.H, m_.Hinv, m_.lb, m_.ub, warm, m_.tol, m_.max_iter,
+            mpc.A, mpc.B, mpc.Q, mpc.Qf, mpc.R, mpc.H, mpc.Hinv, mpc.lb, mpc.ub, warm, mpc.tol, mpc.max_iter,
         )  # fmt: skip
         run.solved(k, t0, status, it, res)
         run.apply(k, lin.u_eq + dU[:4])

@@ -10,13 +10,7 @@ import numpy as np
 from magnasketch.config import Config
 
 if TYPE_CHECKING:
-    from magnasketch.firmware.interface import Vehicle
-
-
-def render_ink(vehicle: Vehicle, path: Path) -> bool:
-    """Write a virtual drone's ink image (its ``render_png``); True (a virtual drone has one)."""
-    vehicle.render_png(path)
-    return True
+    pass
 
 
 def ink_from_log(log_path: Path, cfg: Config, png: Path) -> bool:
