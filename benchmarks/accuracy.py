@@ -54,6 +54,9 @@ def metrics_row(m: dict, log_path: Path | None = None) -> dict[str, float]:
         "coverage_pct": 100 * float(m.get("coverage", np.nan)),
         "stray_pct": 100 * float(m.get("stray_ink_m", np.nan)) / ink if ink > 0 else np.nan,
         "ink_s": inking_time_s(log_path) if log_path is not None else np.nan,
+        "al_mean_mm": 1e3 * float(m.get("aligned_spatial_error_mean_m") or np.nan),
+        "al_cov_pct": 100 * float(m.get("aligned_coverage") or np.nan),
+        "shift_mm": 1e3 * float(np.hypot(*(m.get("placement_offset_m") or {"x": np.nan, "y": np.nan}).values())),
     }
 
 
@@ -208,7 +211,7 @@ def main() -> None:
                 f"\n{name}: planned pen-down time paper {times['paper']:.1f} s, ours {times['ours']:.1f} s"
             )
             print(
-                f"{'method':15s} {'firmware':>8s} {'temporal x':>15s} {'temporal y':>15s} {'spatial mean':>15s} {'spatial p95':>15s} {'coverage %':>15s} {'stray %':>15s} {'inking s':>15s}"
+                f"{'method':15s} {'firmware':>8s} {'temporal x':>15s} {'temporal y':>15s} {'spatial mean':>15s} {'spatial p95':>15s} {'coverage %':>15s} {'stray %':>15s} {'inking s':>15s} {'aligned mean':>15s} {'aligned cov %':>15s} {'shift':>15s}"
             )
             for method, rows in res.items():
                 fw = firmware("ours" if method == "ours" else "paper")
@@ -224,6 +227,9 @@ def main() -> None:
                             "coverage_pct",
                             "stray_pct",
                             "ink_s",
+                            "al_mean_mm",
+                            "al_cov_pct",
+                            "shift_mm",
                         )
                     )
                 )

@@ -144,6 +144,12 @@ class SimConfig:
         "slow drift of the estimate over time, SD per axis",
     )
     lighthouse_bias_tau_s: float = fld(30.0, "s", "correlation time of the drift")
+    lighthouse_flight_offset_m: tuple[float, float, float] = fld(
+        (0.0024, 0.0017, 0.0005),
+        "m",
+        "how far the positioning has moved between calibrating the board and this flight, SD per "
+        "axis (x, y, z), drawn once per flight (source: docs/positioning.md)",
+    )
     velocity_noise_mps: float = fld(0.003, "m/s", "white velocity-estimate noise SD per axis")
     gyro_noise_radps: float = fld(0.002, "rad/s", "white gyro noise SD per axis")
     attitude_error_deg: float = fld(

@@ -29,6 +29,7 @@ PAPER_FLIGHTS: dict[str, dict[str, object]] = {
         # the slow lateral disturbance its logs show (docs/calibration.md, distance to the path);
         # not yet a default: our drawing does not withstand it (docs/accuracy.md)
         "attitude_error_deg": 0.5,
+        "lighthouse_flight_offset_m": (0.0, 0.0, 0.0),  # its offsets: measured right before each run
     },
     "paper": {
         "hold_height_m": 0.018,  # its scripts hold at (and the HL baseline approaches) +18 mm

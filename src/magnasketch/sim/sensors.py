@@ -3,7 +3,8 @@
 Position = truth + a position-dependent error field (the positioning system's room-scale distortion,
 SD ``lighthouse_field_m`` scaled per axis by ``lighthouse_field_axes``, wavelength
 ``lighthouse_field_scale_m``) + a slow drift (first-order Gauss-Markov, SD ``lighthouse_bias_m``,
-correlation time ``lighthouse_bias_tau_s``) + jitter
+correlation time ``lighthouse_bias_tau_s``) + the offset between the board's calibration and this
+flight (drawn once, SD ``lighthouse_flight_offset_m`` per axis) + jitter
 (SD ``lighthouse_jitter_m`` scaled per axis by ``lighthouse_jitter_axes``; white, or first-order
 Gauss-Markov with correlation time ``lighthouse_jitter_tau_s``), then mapped into the board frame by
 the board pose a simulated ``calibrate-board`` measured in that same field (``board_calibration``:
@@ -227,6 +228,10 @@ class LighthouseEstimator:
         tau = cfg.attitude_error_tau_s
         self._att_phi = math.exp(-dt / tau) if tau > 0 else 0.0
         self.attitude_error = self._att_rng.normal(0.0, 1.0, 2) * self._att_sd
+        # where the positioning puts the board now against where calibrate-board found it: drawn
+        # once per flight, from a stream of its own (the other draws stay those of the seed)
+        offset_sd = np.asarray(cfg.lighthouse_flight_offset_m, float) if self.on else np.zeros(3)
+        self.flight_offset = rng.spawn(1)[0].normal(0.0, 1.0, 3) * offset_sd
 
     @property
     def position_variance(self) -> np.ndarray:
@@ -286,7 +291,7 @@ class LighthouseEstimator:
             self.jitter = keep * self.jitter + math.sqrt(1 - keep**2) * (
                 self.rng.normal(0.0, 1.0, 3) * self._jsd
             )
-            pos = pos + self.field(pos) + self.bias + self.jitter
+            pos = pos + self.field(pos) + self.bias + self.flight_offset + self.jitter
             vel = vel + self.rng.normal(0.0, c.velocity_noise_mps, 3)
             pos = self.calibration.pos_to_board(pos)
             vel = self.calibration.vec_to_board(vel, at_board=pos)
