@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from magnasketch.config import load_config
+from magnasketch.config import load_config, override
 from magnasketch.sim.sensors import DistortionField, simulated_calibration
 from magnasketch.sim.vehicle import VirtualCrazyflie
 
@@ -51,7 +51,8 @@ def test_the_estimate_is_in_the_calibrated_board_frame() -> None:
 
 def test_an_origin_calibration_measures_one_point_and_leaves_the_tilt() -> None:
     """The paper's offsets: the board origin measured once; elsewhere the field's slope remains."""
-    sim = dataclasses.replace(load_config().sim, lighthouse_jitter_m=0.0, lighthouse_bias_m=0.0)
+    sim = dataclasses.replace(load_config().sim, lighthouse_jitter_m=0.0, lighthouse_bias_m=0.0,
+                              calibration_placement_m=0.0)  # the tip exactly on the origin
     left = {}
     for how in ("origin", "grid", "none"):
         cfg = dataclasses.replace(
@@ -90,3 +91,16 @@ def test_the_velocity_estimate_is_the_derivative_of_the_position_estimate() -> N
     p1, v1 = est.update(p + v * dt / 2, v)
     np.testing.assert_allclose(v1, (p1 - p0) / dt, atol=1e-5)
     assert np.linalg.norm(v1 - est.calibration.vec_to_board(v)) > 1e-3  # not a mere rotation
+
+
+def test_a_calibration_with_the_tip_held_off_its_marks_maps_that_error_too() -> None:
+    """The person's placement error enters the map: the 4 x 4 fit leaves more of the field's
+    error (and of its own) than with the tip exactly on every mark."""
+    left = {}
+    for placement in (0.0, 0.002):
+        cfg = override(load_config(), {"sim": {"lighthouse_jitter_m": 0.0, "lighthouse_bias_m": 0.0,
+                                               "calibration_placement_m": placement}})  # fmt: skip
+        est = VirtualCrazyflie(cfg, noise="lighthouse", seed=3).estimator
+        p = _board_points()
+        left[placement] = np.abs(est.calibration.pos_to_board(p + est.field(p)) - p)[:, 0:2].max()
+    assert left[0.002] > 2 * left[0.0]

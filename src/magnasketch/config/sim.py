@@ -138,6 +138,12 @@ class SimConfig:
         "'origin' (one point: the board origin's position, no yaw or map; how the paper set its "
         "offsets) or 'none' (the nominal pose); only what it cannot see remains",
     )
+    calibration_placement_m: float = fld(
+        0.001,
+        "m",
+        "calibrate-board: how far from each board mark the person holds the stylus tip, SD per "
+        "axis (source: docs/board-calibration.md)",
+    )
     lighthouse_bias_m: float = fld(
         0.00025,
         "m",

@@ -8,8 +8,9 @@ flight (drawn once, SD ``lighthouse_flight_offset_m`` per axis) + jitter
 (SD ``lighthouse_jitter_m`` scaled per axis by ``lighthouse_jitter_axes``; white, or first-order
 Gauss-Markov with correlation time ``lighthouse_jitter_tau_s``), then mapped into the board frame by
 the board pose a simulated ``calibrate-board`` measured in that same field (``board_calibration``:
-an n x n grid, ``flight.board_grid``, or the board origin alone; each point averaged over 1 s, the
-drift then independent of the flight's): what a calibration cannot see, the drone draws with.
+an n x n grid, ``flight.board_grid``, or the board origin alone; each point averaged over 1 s,
+held ``calibration_placement_m`` off its mark (SD per axis), the drift then independent of the
+flight's): what a calibration cannot see, the drone draws with.
 Velocity = truth through the same distortion (the derivative of the estimated position, as a
 Kalman filter fusing those positions reports it) + white noise. Gyro: truth (+ gyro noise, drawn
 by the vehicle). Attitude: truth + a roll/pitch error (``attitude_error``, rad, about the body x and
@@ -86,7 +87,11 @@ def simulated_calibration(
     pts = np.column_stack([nominal, np.zeros(len(nominal))])
     drift = rng.normal(0.0, cfg.lighthouse_bias_m, 3) if cfg.lighthouse_bias_m > 0 else np.zeros(3)
     jitter = rng.normal(size=pts.shape) * jitter_sd(cfg) / math.sqrt(_independent_samples(cfg))
-    measured = pts + field(pts) + drift + jitter
+    # the person holds the stylus tip near each mark, not on it (own stream: the other draws stay)
+    placed = pts.copy()
+    if cfg.calibration_placement_m > 0:
+        placed[:, 0:2] += rng.spawn(1)[0].normal(0.0, cfg.calibration_placement_m, (len(pts), 2))
+    measured = placed + field(placed) + drift + jitter
     if grid == 1:
         return BoardPose(origin_m=tuple(float(v) for v in measured[0]))  # type: ignore[arg-type]
     pose, _ = fit_board_pose(measured, w, h, nominal_xy=nominal)
