@@ -22,6 +22,7 @@ import numpy as np
 
 from magnasketch.crtp.codec import quantize_full_state
 from magnasketch.errors import UserError
+from magnasketch.flight.simbackend import SimBackend
 
 PROFILES = ("ours", "paper", "paper-hl")
 """``ours``: the streamed sequence of :mod:`magnasketch.flight.sequence`; the paper's two."""
@@ -75,12 +76,12 @@ class PaperSteps:
 
     def _fly_paper(self) -> None:
         b, pc = self.backend, self.cfg.paper
-        self._vehicle = getattr(b, "vehicle", None)
-        if b.name != "sim" or self._vehicle is None:
+        if not isinstance(b, SimBackend) or b.name != "sim":
             raise UserError(
                 "the paper's flight profile flies high-level moves that hover on when the link is "
                 "lost: it runs on the built-in simulator only"
             )
+        self._vehicle = b.vehicle
         self._t0 = self._next = b.clock()
         self._sp_pos = self._sp_vel = np.full(3, np.nan)
         try:
