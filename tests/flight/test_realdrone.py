@@ -138,9 +138,27 @@ def test_the_mellinger_mass_the_flight_writes_keeps_the_hover_on_height(tmp_path
 
 def test_gains_that_differ_from_the_simulators_are_warned_about(tmp_path) -> None:  # noqa: ANN001
     seq, b, v = _fly(tmp_path, _cfg())
-    v.set_param("ctrlMel.kp_xy", 0.55)  # a user stored their own tuning on the drone
+    v.set_param("ctrlMel.kp_z", 0.55)  # a user stored their own tuning on the drone
     r = seq.run()
-    assert any("ctrlMel.kp_xy is 0.55" in e for _, e in r.events)
+    assert any("ctrlMel.kp_z is 0.55" in e for _, e in r.events)
+
+
+def test_the_mellinger_gains_the_flight_writes_are_read_back_and_restored(tmp_path) -> None:  # noqa: ANN001
+    cfg = _cfg()
+    seq, b, v = _fly(tmp_path, cfg)
+    v.set_param("ctrlMel.kp_xy", 0.55)  # what the drone held: the flight writes its own over it
+    r = seq.run()
+    assert r.status == "landed", r.reason
+    written = dict(b.writes)
+    assert written["ctrlMel.kp_xy"] == pytest.approx(0.55)  # the last write to it: the restore
+    for name, want in zip(("kp_xy", "kd_xy", "ki_xy", "i_range_xy", "kR_xy", "kw_xy"),
+                          (*cfg.flight.mellinger_xy_gains, *cfg.flight.mellinger_att_gains),
+                          strict=True):  # fmt: skip
+        assert f"ctrlMel.{name}" in written
+        assert (f"ctrlMel.{name}", pytest.approx(want)) in b.writes
+    assert v.get_param("ctrlMel.kp_xy") == pytest.approx(0.55)  # put back
+    assert v.get_param("ctrlMel.kR_xy") == pytest.approx(cfg.sim.mel_att_xy[0])
+    assert not any("ctrlMel.kp_xy is" in e for _, e in r.events)  # written, so not warned about
 
 
 class StuckOnTheBoard(Spy):

@@ -331,6 +331,14 @@ def _validate(cfg: Config, source: str) -> None:
     for name, controller in (("flight", cfg.flight.controller), ("paper", cfg.paper.controller)):
         if controller not in ("pid", "mellinger"):
             raise UserError(f"{source}: {name}.controller must be 'pid' or 'mellinger'")
+    for name, n, hi in (("mellinger_xy_gains", 4, (5.0, 1.0, 5.0, 2.0)),
+                        ("mellinger_att_gains", 2, (300000.0, 40000.0))):  # fmt: skip
+        gains = getattr(cfg.flight, name)
+        if gains and (len(gains) != n or not all(0 <= g <= h for g, h in zip(gains, hi, strict=False))):
+            raise UserError(
+                f"{source}: flight.{name} must be empty or {n} values, each between 0 and "
+                f"{', '.join(f'{h:g}' for h in hi)}"
+            )
     if not 0 <= cfg.flight.compensation_iterations <= 30:
         raise UserError(f"{source}: flight.compensation_iterations must be between 0 and 30")
     if cfg.mpc.terminal not in ("lqr", "q"):

@@ -123,6 +123,20 @@ class FlightConfig:
         "ctrlMel.mass written before a Mellinger flight (0 = the model's total mass, airframe + "
         "stylus; the firmware's default is a bare Crazyflie's)",
     )
+    mellinger_xy_gains: tuple[float, ...] = fld(
+        (2.0, 0.45, 1.0, 0.02),
+        "N/m, N s/m, N/(m s), m s",
+        "ctrlMel.kp_xy, kd_xy, ki_xy, i_range_xy written before a Mellinger flight and restored "
+        "after it (the firmware's are 0.4, 0.2, 0.05, 2: they let a slow tilt error of 0.5 deg "
+        "move the drone ~7 mm; see docs/disturbance.md); empty = leave the drone's",
+    )
+    mellinger_att_gains: tuple[float, ...] = fld(
+        (140000.0, 20000.0),
+        "PWM/rad, PWM s/rad",
+        "ctrlMel.kR_xy, kw_xy written before a Mellinger flight and restored after it (the "
+        "firmware's are 70000, 20000: a roll/pitch loop too slow for the position gains above); "
+        "empty = leave the drone's",
+    )
     estimator_timeout_s: float = fld(10.0, "s", "give up waiting for the estimator after this")
     connect_timeout_s: float = fld(15.0, "s", "give up connecting after this")
     volume_margin_m: float = fld(0.05, "m", "in flight, abort when the estimate leaves the volume")

@@ -5,8 +5,8 @@
   Lighthouse deck, the base stations are in use (``lighthouse.status`` 2, ``bsActive`` non-zero).
   The velocity variances ``kalman.varPX..`` are small right after a reset even with no positioning
   at all, so they prove nothing.
-- :class:`ParamPlan`: the firmware parameters the flight writes (controller, Mellinger mass,
-  PID thrust base), the values found on the drone, the gains the learning assumed, and the
+- :class:`ParamPlan`: the firmware parameters the flight writes (controller, Mellinger mass and
+  xy position / roll-pitch gains, PID thrust base), the values found on the drone, the gains the learning assumed, and the
   restore after the flight.
 - Supervisor bits of ``supervisor.info`` and :func:`supervisor_problem`.
 """
@@ -32,6 +32,11 @@ STEADY_SHARE = 0.1
 CAN_BE_ARMED, IS_ARMED, AUTO_ARM, CAN_FLY, IS_FLYING, IS_TUMBLED, IS_LOCKED, IS_CRASHED, HL_ACTIVE = (
     1 << i for i in range(9)
 )
+
+MEL_XY_GAINS = ("kp_xy", "kd_xy", "ki_xy", "i_range_xy")
+"""``ctrlMel.*`` names of ``flight.mellinger_xy_gains``, in its order."""
+MEL_ATT_GAINS = ("kR_xy", "kw_xy")
+"""``ctrlMel.*`` names of ``flight.mellinger_att_gains``, in its order."""
 
 ASSUMED_GAINS: dict[str, tuple[str, int]] = {
     **{f"ctrlMel.{n}": ("mel_pos_xy", i) for i, n in enumerate(("kp_xy", "kd_xy", "ki_xy",
@@ -85,8 +90,10 @@ class ParamPlan:
     warnings: list[str] = field(default_factory=list)
 
     @classmethod
-    def for_flight(cls, cfg: Config, controller: str) -> ParamPlan:
-        """What the flight needs on the drone for ``controller`` ('pid' or 'mellinger')."""
+    def for_flight(cls, cfg: Config, controller: str, tuned: bool = True) -> ParamPlan:
+        """What the flight needs on the drone for ``controller`` ('pid' or 'mellinger');
+        ``tuned``: also our Mellinger gains (``flight.mellinger_xy_gains``, ``_att_gains``; off
+        for the paper's profiles, which flew the firmware's)."""
         fc = cfg.flight
         writes: dict[str, float] = {"stabilizer.controller": float(CONTROLLERS[controller])}
         if fc.thrust_base_pwm > 0:
@@ -94,6 +101,9 @@ class ParamPlan:
         if controller == "mellinger":
             mass = fc.mellinger_mass_kg if fc.mellinger_mass_kg > 0 else cfg.model.mass_kg
             writes["ctrlMel.mass"] = float(mass)
+            for names, gains in ((MEL_XY_GAINS, fc.mellinger_xy_gains if tuned else ()),
+                                 (MEL_ATT_GAINS, fc.mellinger_att_gains if tuned else ())):  # fmt: skip
+                writes.update({f"ctrlMel.{n}": float(g) for n, g in zip(names, gains, strict=False)})
         return cls(writes)
 
     def read(self, backend: Backend, cfg: Config) -> None:

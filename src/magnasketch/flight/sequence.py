@@ -131,7 +131,7 @@ class FlightSequence(GroundSteps, LandingSteps, PaperSteps):
         self._streaming = False
         self._online = online
         self._pieces: list = []
-        self._params = ParamPlan.for_flight(cfg, self.controller)
+        self._params = ParamPlan.for_flight(cfg, self.controller, tuned=ours)
         self._params_written = False
         self._armed_here = False
         self._land_in_place = False
