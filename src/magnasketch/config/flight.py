@@ -123,6 +123,19 @@ class FlightConfig:
         "ctrlMel.mass written before a Mellinger flight (0 = the model's total mass, airframe + "
         "stylus; the firmware's default is a bare Crazyflie's)",
     )
+    mellinger_xy_gains: tuple[float, ...] = fld(
+        (),
+        "N/m, N s/m, N/(m s), m s",
+        "ctrlMel.kp_xy, kd_xy, ki_xy, i_range_xy to write before a Mellinger flight and restore "
+        "after it (empty = leave the drone's; stiffer ones for a drone pushed around by a slow "
+        "lateral disturbance: docs/disturbance.md)",
+    )
+    mellinger_att_gains: tuple[float, ...] = fld(
+        (),
+        "PWM/rad, PWM s/rad",
+        "ctrlMel.kR_xy, kw_xy to write before a Mellinger flight and restore after it (empty = "
+        "leave the drone's; stiffer position gains need a faster roll/pitch loop)",
+    )
     estimator_timeout_s: float = fld(10.0, "s", "give up waiting for the estimator after this")
     connect_timeout_s: float = fld(15.0, "s", "give up connecting after this")
     volume_margin_m: float = fld(0.05, "m", "in flight, abort when the estimate leaves the volume")
