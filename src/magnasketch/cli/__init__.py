@@ -1,7 +1,8 @@
 """Command line: thin wrappers that parse arguments, call one library function and print.
 
 Every command raises :class:`magnasketch.errors.UserError` for bad input; :func:`main` turns it into
-a one-line ``error: ...`` on stderr and exit code 2, without a traceback.
+a one-line ``error: ...`` on stderr and exit code 2, without a traceback; so does an operating-system
+error (an output path that is a file, a folder that cannot be written, a full disk).
 """
 
 from __future__ import annotations
@@ -24,7 +25,12 @@ def main() -> None:
     try:
         app()
     except UserError as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
+        sys.exit(2)
+    except OSError as e:  # a path that cannot be written, a full disk: one line, not a traceback
+        from magnasketch.cli.outputs import os_error_line
+
+        print(f"error: {os_error_line(e)}", file=sys.stderr)
         sys.exit(2)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

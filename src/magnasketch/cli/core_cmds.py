@@ -8,6 +8,7 @@ import typer
 
 from magnasketch.cli.app import app, bench_app, config_app, model_app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
+from magnasketch.cli.outputs import output_file
 
 
 @config_app.command("show")
@@ -103,6 +104,7 @@ def optimize(
     from magnasketch.reference import read_reference
     from magnasketch.trajectory import write_trajectory
 
+    output_file(output, example="trajectory.csv")
     cfg = get_config(preset, config)
     ref = read_reference(reference, dt=cfg.mpc.dt_s)
     with stage("optimising", total=len(ref)) as advance:

@@ -6,18 +6,23 @@ from pathlib import Path
 
 import typer
 
+from magnasketch.cli import drawing_opts as dopt
 from magnasketch.cli.app import app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
+from magnasketch.cli.outputs import output_folder
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "cat.svg"
 
 
 def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: str, seed: int,
-          horizon: int | None) -> None:  # fmt: skip
+          horizon: int | None, drawing: dict[str, object] | None = None) -> None:  # fmt: skip
     from magnasketch.pipeline import run_draw
     from magnasketch.progress import stage
 
+    output_folder(out)
     cfg = get_config(preset, config)
+    if drawing:
+        cfg = dopt.with_drawing_options(cfg, drawing)
     res = run_draw(
         spec, out, cfg, uri=uri, seed=seed, horizon=horizon, say=typer.echo, progress=stage
     )
@@ -74,12 +79,28 @@ def draw(
     config: Path | None = ConfigOpt,
     seed: int = typer.Option(0, help="Simulator noise seed."),
     horizon: int | None = typer.Option(None, "--horizon", "-N", help="MPC horizon (steps)."),
+    board: str | None = dopt.BoardOpt,
+    margin: str | None = dopt.MarginOpt,
+    fit: str | None = dopt.FitOpt,
+    rotate: float | None = dopt.RotateOpt,
+    start: str | None = dopt.StartOpt,
+    order: str | None = dopt.OrderOpt,
+    simplify: str | None = dopt.SimplifyOpt,
+    min_length: str | None = dopt.MinLengthOpt,
+    threshold: float | None = dopt.ThresholdOpt,
+    invert: bool | None = dopt.InvertOpt,
+    skeleton: str | None = dopt.SkeletonOpt,
+    font: str | None = dopt.FontOpt,
+    text_mode: str | None = dopt.TextModeOpt,
 ) -> None:
     """Draw INPUT: strokes -> timed reference -> MPC trajectory -> flight -> ink, metrics, report.
 
     Writes strokes.svg, preview.png, reference.csv, trajectory.csv, log.csv, ink.png, metrics.json and
-    report.html into the output folder; unchanged stages are reused on a re-run."""
-    _draw(input, output, preset, config, uri, seed, horizon)
+    report.html into the output folder; unchanged stages are reused on a re-run. The drawing
+    options (--board, --fit, --font, ...) are those of 'strokes'."""
+    overrides = dopt.drawing_overrides(board, margin, fit, rotate, start, order, simplify,
+                                       min_length, threshold, invert, skeleton, font, text_mode)  # fmt: skip
+    _draw(input, output, preset, config, uri, seed, horizon, overrides)
 
 
 @app.command("demo")
@@ -114,6 +135,7 @@ def compare(
     from magnasketch.paper.comparison import run_compare
     from magnasketch.progress import stage
 
+    output_folder(output)
     names = [d for d in (drawings.split(",") if drawings else []) if d] + ([input] if input else [])
     if not names:
         raise UserError("give a drawing or --drawings figure8,circle,cloud")

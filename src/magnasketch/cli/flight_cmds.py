@@ -8,6 +8,7 @@ import typer
 
 from magnasketch.cli.app import app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
+from magnasketch.cli.outputs import output_file, output_folder
 
 BoardOpt = typer.Option(
     None,
@@ -70,6 +71,8 @@ def fly_cmd(
 
     if controller is not None and controller not in ("pid", "mellinger"):
         raise UserError(f"--controller {controller!r}: use pid or mellinger")
+    if not dry_run:
+        output_folder(out, "--out")
     cfg, pose = _flight_config(preset, config, controller, board, _xy(landing, "--landing"))
     traj = read_trajectory(trajectory)
     plan = plan_flight(traj, cfg, pose)
@@ -142,6 +145,7 @@ def sim_server_cmd(
     from magnasketch.errors import UserError
     from magnasketch.flight.simbackend import make_vehicle
 
+    output_folder(out, "--out")
     cfg, pose = _flight_config(preset, config, None, board, None)
     if not 0.0 <= drop < 1.0:
         raise UserError(f"--drop {drop}: give a fraction in [0, 1)")
@@ -192,6 +196,7 @@ def calibrate_board_cmd(
     from magnasketch.config import override
     from magnasketch.flight.calibrate import calibrate_board
 
+    output_file(out, "--out", "board.toml")
     cfg = get_config(preset, config)
     if grid is not None:
         cfg = override(cfg, {"flight": {"board_grid": grid}}, "--grid")

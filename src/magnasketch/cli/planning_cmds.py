@@ -6,8 +6,10 @@ from pathlib import Path
 
 import typer
 
+from magnasketch.cli import drawing_opts as dopt
 from magnasketch.cli.app import app, bench_app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
+from magnasketch.cli.outputs import output_file
 from magnasketch.errors import UserError
 
 _INPUT_HELP = (
@@ -53,8 +55,22 @@ def plan_cmd(
     ),
     preset: str | None = PresetOpt,
     config: Path | None = ConfigOpt,
+    board: str | None = dopt.BoardOpt,
+    margin: str | None = dopt.MarginOpt,
+    fit: str | None = dopt.FitOpt,
+    rotate: float | None = dopt.RotateOpt,
+    start: str | None = dopt.StartOpt,
+    order: str | None = dopt.OrderOpt,
+    simplify: str | None = dopt.SimplifyOpt,
+    min_length: str | None = dopt.MinLengthOpt,
+    threshold: float | None = dopt.ThresholdOpt,
+    invert: bool | None = dopt.InvertOpt,
+    skeleton: str | None = dopt.SkeletonOpt,
+    font: str | None = dopt.FontOpt,
+    text_mode: str | None = dopt.TextModeOpt,
 ) -> None:
-    """Time the strokes: speed profile, pen lifts and touch-downs, sampled every dt."""
+    """Time the strokes: speed profile, pen lifts and touch-downs, sampled every dt. A drawing
+    input (not a strokes.svg) takes the drawing options of 'strokes' (--board, --fit, ...)."""
     from magnasketch.planning import plan, summarize
     from magnasketch.planning.checks import planning_settings
     from magnasketch.planning.inputs import (
@@ -68,12 +84,11 @@ def plan_cmd(
 
     if fmt not in ("csv", "paper"):
         raise UserError(f"--format must be 'csv' or 'paper', got {fmt!r}")
-    for target in (output, plot):
-        if target is not None and target.is_dir():
-            raise UserError(
-                f"{target} is a folder: give a file name, e.g. {target / 'reference.csv'}"
-            )
-    cfg = get_config(preset, config)
+    output_file(output, example="reference.csv")
+    output_file(plot, "--plot", "speed.png")
+    cfg = dopt.with_drawing_options(get_config(preset, config), dopt.drawing_overrides(
+        board, margin, fit, rotate, start, order, simplify, min_length, threshold, invert,
+        skeleton, font, text_mode))  # fmt: skip
     overrides = {
         "speed_mps": speed,
         "accel_mps2": accel,
@@ -110,14 +125,11 @@ def plan_cmd(
         result = plan(drawing, cfg, check_board=board_check, **overrides)
         ref, summary = result.reference, result.summary
         title = f"{Path(source).name}: {result.profile}"
-    try:
-        (write_paper_waypoints if fmt == "paper" else write_reference)(ref, output)
-        if plot is not None:
-            from magnasketch.planning.plot import plot_speed
+    (write_paper_waypoints if fmt == "paper" else write_reference)(ref, output)
+    if plot is not None:
+        from magnasketch.planning.plot import plot_speed
 
-            plot_speed(ref, plot, settings.speed_mps, settings.accel_mps2, title=title)
-    except OSError as e:
-        raise UserError(f"cannot write the output: {e}; check the path and permissions") from None
+        plot_speed(ref, plot, settings.speed_mps, settings.accel_mps2, title=title)
     typer.echo(f"wrote {output}")
     for line in summary.lines():
         typer.echo(line)

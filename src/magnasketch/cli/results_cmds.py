@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from magnasketch.cli.app import app
+from magnasketch.cli.outputs import output_file, output_folder
 
 
 @app.command("analyze")
@@ -35,6 +36,8 @@ def analyze_cmd(
         to_json_text,
     )
 
+    output_file(csv_out, "--csv", "errors.csv")
+    output_folder(report, "--report")
     groups = [parse_group(g) for g in (group or [])]
     result = analyze(logs or [], groups)
     if csv_out is not None:
@@ -76,6 +79,7 @@ def replay_cmd(
     from magnasketch.results.replay import replay_from_log, write_replay
     from magnasketch.results.settings import DEFAULT_RESULTS
 
+    output_file(output, example="replay.html")
     if source not in ("true", "est", "sp"):
         raise UserError(f"--source must be true, est or sp, not {source!r}")
     cfg = dataclasses.replace(DEFAULT_RESULTS, replay_source=source)
@@ -108,6 +112,7 @@ def report_cmd(
     from magnasketch.results.report import write_report
     from magnasketch.trajectory import read_trajectory
 
+    output_folder(output)
     m = None
     if metrics is not None:
         try:

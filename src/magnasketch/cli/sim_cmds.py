@@ -8,6 +8,7 @@ import typer
 
 from magnasketch.cli.app import app, bench_app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
+from magnasketch.cli.outputs import output_folder
 from magnasketch.errors import UserError
 
 
@@ -48,6 +49,7 @@ def simulate_cmd(
     from magnasketch.paper.fly import fly_paper
     from magnasketch.sim.sensors import NOISE_MODELS
 
+    output_folder(output)
     cfg = get_config(preset, config)
     ctrl = controller or cfg.paper.controller
     if ctrl not in CONTROLLERS:
