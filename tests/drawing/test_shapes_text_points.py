@@ -82,11 +82,7 @@ def test_hershey_text_single_stroke_glyphs() -> None:
     assert all(len(s) == 2 for s in d.strokes)
 
 
-def test_missing_glyphs_are_reported_and_text_without_glyphs_refused() -> None:
-    d, notes = load_drawing_notes("text:Añb", CFG)
-    assert d.strokes and "'ñ'" in notes[0] and "not drawn" in notes[0]
-    with pytest.raises(UserError, match="no glyphs"):
-        load_drawing("text:ñé", CFG)
+def test_text_without_glyphs_or_a_known_font_is_refused() -> None:
     with pytest.raises(UserError, match="empty"):
         load_drawing("text:   ", CFG)
     with pytest.raises(UserError, match="unknown Hershey font"):

@@ -72,7 +72,7 @@ BAD = {
 }
 
 
-@pytest.mark.parametrize("name", [*BAD, "shape:nope", "text:\u00e9\u00e8", "missing.svg"])
+@pytest.mark.parametrize("name", [*BAD, "shape:nope", "text:\u65e5\u672c", "missing.svg"])
 def test_bad_input_one_line_exit_2_no_output(tmp_path: Path, monkeypatch, capsys, name) -> None:
     if name in BAD:
         p = tmp_path / name
