@@ -70,19 +70,17 @@ def test_symbols_are_drawn_only_where_used(tmp_path: Path) -> None:
     assert (x1 - x0, y1 - y0) == pytest.approx((0.040, 0.040), abs=1e-6)
 
 
-def test_hidden_elements_skipped_and_text_reported(tmp_path: Path) -> None:
+def test_hidden_elements_skipped_and_images_reported(tmp_path: Path) -> None:
     body = (
         '<line x1="0" y1="0" x2="100" y2="0"/>'
         '<circle cx="50" cy="50" r="20" style="display:none"/>'
         '<circle cx="50" cy="50" r="10" visibility="hidden"/>'
         '<g style="display:none"><line x1="0" y1="0" x2="100" y2="100"/></g>'
-        '<text x="10" y="50">Hello</text>'
         '<image x="0" y="0" width="10" height="10" href="data:image/png;base64,AAAA"/>'
     )
     d, notes = load_drawing_notes(str(write(tmp_path / "h.svg", svg(body))), CFG)
     assert len(d.strokes) == 1
-    assert any("<text>" in n and "not drawn" in n for n in notes)
-    assert any("<image>" in n for n in notes)
+    assert any(n.startswith("not drawn: ") and "<image>" in n for n in notes)
 
 
 def test_bundled_cat_example_draws(tmp_path: Path) -> None:
@@ -115,7 +113,7 @@ EXTERNAL = """<?xml version="1.0"?>
         (EXTERNAL, "entities"),
         (svg('<line x1="0" y1="0" x2="10" y2="10"/>')[:-20], "not well-formed"),
         ("<svg xmlns='http://www.w3.org/2000/svg'><line x1='0' y1='0' x2='1'", "not well-formed"),
-        (svg('<text x="1" y="1">only text</text>'), "nothing drawable"),
+        (svg('<text x="1" y="1">  </text>'), "nothing drawable"),
         (svg(""), "nothing drawable"),
         ("<html><body/></html>", "not an SVG"),
         (svg('<path d="M 0 0 L 1e300 1e300 L 1e300 -1e300"/>'), "beyond"),

@@ -187,7 +187,10 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
     elif kind == "svg":
         from magnasketch.drawing.svg import PX_M, read_svg_polylines
 
-        raw = read_svg_polylines(Path(arg), (aw, ah), o.curve_tolerance_m, notes)
+        raw = read_svg_polylines(
+            Path(arg), (aw, ah), o.curve_tolerance_m, notes, font=o.font,
+            ink_width_m=cfg.sim.ink_width_m,
+        )  # fmt: skip
         y_down, mpu = True, PX_M
     elif kind == "image":
         from magnasketch.drawing.raster import image_strokes
