@@ -61,14 +61,16 @@ def test_full_report_has_every_section_and_no_external_resource(tmp_path: Path) 
     path = full_report(tmp_path)
     s = scan(path)
     assert s.sections == ["metrics", "flight", "replay", "trajectory", "drawing"]
-    assert len(s.srcs) == 12 and all(src.startswith("data:image/png;base64,") for src in s.srcs)
+    assert len(s.srcs) == 13 and all(src.startswith("data:image/png;base64,") for src in s.srcs)
     assert len(s.iframes) == 1 and "MeshCat.Viewer" in s.iframes[0]["srcdoc"]
     assert (path.parent / "replay.html").is_file()
     text = path.read_text(encoding="utf-8")
-    assert "Circle &lt;test&gt;" in text and "nested.a" in text and "0.93" in text
-    # the log's drawing-phase error is in the metrics table (est lags sp by 0.2 s on r = 8 cm)
-    m = re.search(r"mean \|x error\| \(cm\)</td><td>([0-9.]+)", text)
-    assert m and 0.5 < float(m.group(1)) < 2.0
+    assert "Circle &lt;test&gt;" in text and "<td>nested</td><td>a 1</td>" in text
+    assert "93.0 %" in text
+    # the log's drawing-phase error is in the body table (est lags sp by 0.2 s on r = 8 cm), mm
+    m = re.search(r"Mean \|x error\| at each instant \(estimate vs setpoint\)</td><td>([0-9.]+) mm", text)
+    assert m and 5 < float(m.group(1)) < 20
+    assert text.count("<figcaption>") == 13
     assert not list(path.parent.glob(".*.tmp"))
 
 
@@ -152,3 +154,58 @@ def test_a_log_without_estimates_still_gives_a_report(tmp_path: Path) -> None:
     s = scan(path)
     assert s.sections[:2] == ["notes", "metrics"] and "replay" in s.sections
     assert "cannot be scored" in path.read_text(encoding="utf-8")
+
+
+METRICS = {
+    "status": "ok",
+    "temporal_error_mean_m": {"x": 0.0015, "y": 0.0012, "z": 0.0027},
+    "max_tilt_deg": 2.8,
+    "min_motor": 0.25,
+    "max_motor": 1.0,
+    "flight_s": 24.3,
+    "spatial_error_mean_m": 0.0005,
+    "spatial_error_p95_m": 0.002,
+    "coverage": 0.997,
+    "stray_ink_m": 0.05,
+    "ink_length_m": 1.0,
+    "aligned_spatial_error_mean_m": 0.0004,
+    "aligned_coverage": 1.0,
+    "placement_offset_m": {"x": -0.0005, "y": 0.0003},
+    "placement_yaw_deg": -0.1,
+    "new_key": 3.5,
+}
+
+
+def test_report_states_a_verdict_warnings_and_labelled_numbers(tmp_path: Path) -> None:
+    """On a constructed metrics set: the verdict, the saturation warning, what was not drawn,
+    every figure with a human label in its one unit, ink against strokes before the body's."""
+    path = write_report(
+        tmp_path, metrics=METRICS, u_bounds=(0.0, 1.0),
+        drawing_notes=["1 embedded <image>"],
+    )  # fmt: skip
+    text = path.read_text(encoding="utf-8")
+    verdict = re.search(r'<p class="verdict">([^<]+)</p>', text)
+    assert verdict and verdict.group(1) == (
+        "Drew 99.7 % of the strokes, 0.5 mm from them on average (95 % of the ink within 2.0 mm), "
+        "in 24 s."
+    )
+    warnings = re.findall(r'<p class="warning">([^<]+)</p>', text)
+    assert any("Motors saturated" in w and "1" in w for w in warnings)
+    assert any("Not drawn from the input: 1 embedded &lt;image&gt;" in w for w in warnings)
+    rows = dict(re.findall(r"<tr><td>([^<]+)</td><td>([^<]+)</td></tr>", text))
+    assert rows["Ink distance from the strokes, mean"] == "0.50 mm"
+    assert rows["Stray ink (off the strokes)"] == "50.0 mm (5.0 % of the ink)"
+    assert rows["Coverage after alignment"] == "100.0 %"
+    assert rows["Placement offset of the ink (x, y)"] == "-0.50 mm, +0.30 mm"
+    assert rows["Mean |z error| at each instant (estimate vs setpoint)"] == "2.70 mm"
+    assert rows["Flight time (take-off to landing)"] == "24.3 s"
+    assert rows["new_key"] == "3.5"  # unknown keys kept under their raw name, once
+    # no raw key of a known metric is shown, and no cm anywhere
+    assert "spatial_error_mean_m" not in text and " cm<" not in text
+    assert text.index("Ink against the strokes") < text.index("Body against its setpoints")
+
+
+def test_no_warning_for_a_clean_run(tmp_path: Path) -> None:
+    clean = {**METRICS, "max_motor": 0.9}
+    text = write_report(tmp_path, metrics=clean, u_bounds=(0.0, 1.0)).read_text(encoding="utf-8")
+    assert '<p class="warning">' not in text and '<p class="verdict">' in text

@@ -30,7 +30,7 @@ def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: st
     if m:
         typer.echo("")
         _row(
-            "spatial error (ink to strokes)",
+            "ink distance from the strokes",
             m,
             "spatial_error_mean_m",
             "mm",
@@ -39,10 +39,13 @@ def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: st
         )
         te = m.get("temporal_error_mean_m")
         if isinstance(te, dict):
-            typer.echo("  temporal error (estimate vs reference): " + ", ".join(
+            typer.echo("  body against its setpoints (mean |error|): " + ", ".join(
                 f"{k} {v * 1e3:.1f} mm" for k, v in te.items() if isinstance(v, int | float)))  # fmt: skip
         _row("coverage of the strokes", m, "coverage", "%", 100)
-        _row("stray ink", m, "stray_ink_m", "mm", 1e3)
+        stray, ink = m.get("stray_ink_m"), m.get("ink_length_m")
+        if isinstance(stray, int | float):
+            share = f" ({100 * stray / ink:.1f} % of the ink)" if isinstance(ink, int | float) and ink else ""
+            typer.echo(f"  stray ink (off the strokes): {stray * 1e3:.1f} mm{share}")
         _row("flight time", m, "flight_s", "s", 1)
     typer.echo(
         f"\nfiles in {out}/: " + ", ".join(p.name for p in res.files.values() if p.is_file())

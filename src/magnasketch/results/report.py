@@ -29,11 +29,38 @@ REPORT_NAME = "report.html"
 REPLAY_NAME = "replay.html"
 
 
-def _img(fig: Any, cfg: ResultsConfig, alt: str) -> str:
+CAPTIONS = {
+    "ink": "The ink the stylus left on the board (dark) over the intended strokes (orange): what "
+    "the ink-against-strokes figures measure.",
+    "error histograms": "How far the drone's position estimate was from its setpoint while "
+    "drawing: per axis at each instant, and as the distance to the setpoint path.",
+    "z and force": "Height of the setpoint, the estimate and (simulator) the true body and stylus "
+    "tip, with the contact force; shaded: the pen-down phase.",
+    "xy flown": "The path the drone flew (its position estimate) over the strokes.",
+    "xy setpoints": "The setpoints sent to the drone. After learning they lead and overshoot the "
+    "strokes on purpose, to cancel the drone's lag; so they need not lie on the strokes.",
+    "position": "Position of the optimised trajectory (solid) against the reference (dashed).",
+    "orientation": "Roll, pitch and yaw of the optimised trajectory.",
+    "velocity": "Velocity of the optimised trajectory against the reference.",
+    "body rates": "Angular rates of the optimised trajectory.",
+    "xy path": "The optimised trajectory and the reference over the strokes, seen from above.",
+    "tracking error": "How far the optimised trajectory is from the reference, in position and "
+    "velocity.",
+    "control effort": "Motor commands of the optimised trajectory, with the hover command and "
+    "the limits.",
+    "d": "The strokes to draw, in order, on the board.",
+}
+
+
+def _img(fig: Any, cfg: ResultsConfig, alt: str, caption: str | None = None) -> str:
     from magnasketch.results.plotting import fig_to_png
 
     data = base64.b64encode(fig_to_png(fig, dpi=cfg.figure_dpi)).decode("ascii")
-    return f'<figure><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}"></figure>'
+    cap = caption or CAPTIONS.get(alt) or alt
+    return (
+        f'<figure><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
+        f"<figcaption>{html.escape(cap)}</figcaption></figure>"
+    )
 
 
 def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -55,17 +82,20 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def metrics_table_html(metrics: Mapping[str, Any]) -> str:
-    """A two-column HTML table of (flattened) ``metrics``."""
+def metrics_table_html(metrics: Mapping[str, Any], caption: str | None = None) -> str:
+    """A two-column HTML table of (flattened) ``metrics``: label, value."""
     rows = "".join(
         f"<tr><td>{html.escape(k)}</td><td>{html.escape(_fmt(v))}</td></tr>"
         for k, v in _flatten(metrics).items()
     )
-    return f'<table class="metrics"><tr><th>metric</th><th>value</th></tr>{rows}</table>'
+    cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
+    return f'<table class="metrics">{cap}<tr><th>what</th><th>value</th></tr>{rows}</table>'
 
 
 def log_metrics(log: FlightLog, cfg: ResultsConfig = DEFAULT_RESULTS) -> dict[str, float]:
-    """The paper's temporal errors (cm) and our spatial errors (mm) of a log's drawing phase."""
+    """The body against its setpoints over a log's drawing phase (m) and its times (s): the
+    paper's mean absolute errors per axis, our distance to the setpoint path (mean, the
+    configured percentile, max), the log's span ``flight_s`` and its drawing time ``draw_s``."""
     from magnasketch.results.analyze import file_metrics
     from magnasketch.results.tracking import tracked_from_log
 
@@ -74,15 +104,32 @@ def log_metrics(log: FlightLog, cfg: ResultsConfig = DEFAULT_RESULTS) -> dict[st
     t = log.col("t")
     draw = log.col("mode") == MODES.index("draw")
     return {
-        "flight duration (s)": float(t[-1] - t[0]),
-        "drawing time (s)": float(draw.sum() * np.median(np.diff(t))) if len(t) > 1 else 0.0,
-        "mean |x error| (cm)": 100 * m.mean_abs_x_m,
-        "mean |y error| (cm)": 100 * m.mean_abs_y_m,
-        "mean |z error| (cm)": 100 * m.mean_abs_z_m,
-        "spatial error mean (mm)": 1000 * m.spatial_mean_m,
-        f"spatial error p{cfg.spatial_percentile:g} (mm)": 1000 * m.spatial_p_m,
-        "spatial error max (mm)": 1000 * m.spatial_max_m,
+        "flight_s": float(t[-1] - t[0]),
+        "draw_s": float(draw.sum() * np.median(np.diff(t))) if len(t) > 1 else 0.0,
+        "mean_abs_x_m": m.mean_abs_x_m,
+        "mean_abs_y_m": m.mean_abs_y_m,
+        "mean_abs_z_m": m.mean_abs_z_m,
+        "spatial_mean_m": m.spatial_mean_m,
+        "spatial_p_m": m.spatial_p_m,
+        "spatial_max_m": m.spatial_max_m,
     }
+
+
+def _numbers_html(nums: Any) -> str:
+    """The metrics section: one table per kind of figure, ink against strokes first."""
+    groups = [
+        ("Ink against the strokes (what is on the board)", nums.ink),
+        ("Ink after aligning it to the strokes (the placement error removed)", nums.aligned),
+        ("Body against its setpoints (position estimate vs commanded, drawing phase)", nums.body),
+        ("Flight", nums.flight),
+        ("Other values (metrics.json keys)", nums.other),
+    ]
+    return "".join(
+        '<table class="metrics"><caption>' + html.escape(title) + "</caption>"
+        + "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>" for k, v in rows)
+        + "</table>"
+        for title, rows in groups if rows
+    )  # fmt: skip
 
 
 def _section(sid: str, title: str, body: str) -> str:
@@ -90,6 +137,7 @@ def _section(sid: str, title: str, body: str) -> str:
 
 
 def _figures(figs: Mapping[str, Any], cfg: ResultsConfig) -> str:
+    """The figures in a grid, each with its caption (:data:`CAPTIONS`, else its name)."""
     return '<div class="grid">' + "".join(_img(f, cfg, k) for k, f in figs.items()) + "</div>"
 
 
@@ -108,6 +156,7 @@ def write_report(
     model: ModelParams | None = None,
     title: str = "Magnasketch report",
     cfg: ResultsConfig = DEFAULT_RESULTS,
+    drawing_notes: Sequence[str] = (),
 ) -> Path:
     """Write ``out_dir/report.html`` (and ``replay.html`` when a log is given); returns its path.
 
@@ -115,9 +164,15 @@ def write_report(
     image is taken from ``metrics["ink_extent_m"]`` if there, else to cover the whole board (the drawing's ``board_size_m``, else 0.40 x 0.30 m)
     centred on the origin. ``hover_u``/``u_bounds`` mark the control-effort plot; given ``model``
     instead, they are its free-air hover command and its ``u_min``/``u_max``.
+    ``drawing_notes``: what the drawing stage could not draw, shown as warnings at the top.
+
+    The page opens with a verdict line (coverage, mean ink distance, time) and warnings (a flight
+    that did not end normally, saturated motors, poor coverage, what was not drawn); the metrics
+    come as labelled tables, ink against strokes first (see :mod:`report_numbers`).
     """
     from magnasketch.results import flight_plots as fp
     from magnasketch.results import plots
+    from magnasketch.results.report_numbers import report_numbers
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -125,17 +180,18 @@ def write_report(
     strokes: Sequence[np.ndarray] = drawing.strokes if drawing is not None else ()
     sections: list[tuple[str, str, str]] = []
 
-    all_metrics: dict[str, Any] = {}
     notes: list[str] = []
+    from_log: dict[str, float] = {}
     if log is not None:
         try:
-            all_metrics.update(log_metrics(log, cfg))
+            from_log = log_metrics(log, cfg)
         except UserError as e:
             notes.append(f"The flight log cannot be scored: {e}")
-    if metrics:
-        all_metrics.update(metrics)
-    if all_metrics:
-        sections.append(("metrics", "Metrics", metrics_table_html(all_metrics)))
+    if model is not None and u_bounds is None:
+        u_bounds = (model.u_min, model.u_max)
+    nums = report_numbers(metrics, from_log, drawing_notes, u_max=u_bounds[1] if u_bounds else 1.0)
+    if metrics or from_log:
+        sections.append(("metrics", "Metrics", _numbers_html(nums)))
 
     flight: dict[str, Any] = {}
     if ink_png is not None:
@@ -151,10 +207,16 @@ def write_report(
         except UserError:
             pass  # already noted with the metrics
         flight["xy flown"] = plots.plot_xy_path(
-            {"commanded": log.cols("sp_x", "sp_y"), "estimate": log.cols("est_x", "est_y")},
+            {"flown (estimate)": log.cols("est_x", "est_y")},
             strokes=strokes,
             board_size_m=board,
             title="Flown path on the board",
+        )
+        flight["xy setpoints"] = plots.plot_xy_path(
+            {"setpoints sent": log.cols("sp_x", "sp_y")},
+            strokes=strokes,
+            board_size_m=board,
+            title="Setpoints sent (learned)",
         )
     if flight:
         sections.append(("flight", "Flight results", _figures(flight, cfg)))
@@ -222,10 +284,14 @@ def write_report(
         sections.append(("empty", "Nothing to show", "<p>No inputs were given.</p>"))
     nav = " ".join(f'<a href="#{sid}">{html.escape(t)}</a>' for sid, t, _ in sections)
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
+    summary = (f'<p class="verdict">{html.escape(nums.verdict)}</p>' if nums.verdict else "") + "".join(
+        f'<p class="warning">{html.escape(w)}</p>' for w in nums.warnings
+    )  # fmt: skip
     page = _PAGE.format(
         title=html.escape(title),
         stamp=stamp,
         nav=nav,
+        summary=summary,
         body="\n".join(_section(*s) for s in sections),
     )
     if replay_page is not None:
@@ -256,10 +322,15 @@ table.metrics {{ border-collapse: collapse; background: #fff; }}
 table.metrics td, table.metrics th {{ border: 1px solid #ddd; padding: 4px 10px; text-align: left; }}
 table.metrics td:last-child {{ text-align: right; font-variant-numeric: tabular-nums; }}
 p.note {{ background: #fff4e5; border-left: 4px solid #f4a261; padding: 6px 10px; }}
+p.verdict {{ font-size: 18px; font-weight: 600; margin: 10px 0; }}
+p.warning {{ background: #fdecea; border-left: 4px solid #d62828; padding: 6px 10px; }}
+table.metrics caption {{ text-align: left; font-weight: 600; padding: 10px 0 4px; }}
+table.metrics {{ margin-bottom: 8px; min-width: 520px; }}
+figcaption {{ font-size: 13px; color: #555; padding: 4px 2px 0; }}
 iframe#replay-frame {{ width: 100%; height: 560px; border: 1px solid #ccc; background: #000; }}
 </style></head>
 <body>
-<header><h1>{title}</h1><div>Generated {stamp} by magnasketch.</div><nav>{nav}</nav></header>
+<header><h1>{title}</h1><div>Generated {stamp} by magnasketch.</div>{summary}<nav>{nav}</nav></header>
 {body}
 </body>
 </html>
