@@ -219,3 +219,21 @@ def test_preload_beyond_the_arm_travel_is_refused() -> None:
     d = Drawing(strokes=(np.array([[0.0, 0.0], [0.01, 0.0]]),))
     with pytest.raises(UserError, match="end stop"):
         plan(d, CFG, preload_m=CFG.model.arm_travel_vertical_m)
+
+
+def test_an_explicit_accel_bounds_every_acceleration_including_the_lines() -> None:
+    """Issue #19 item 6: --accel 0.5 gave 0.69 m/s^2 on the cat's straight lines, because the
+    straight-line allowance (planning.line_accel_mps2) won over the explicit limit."""
+    from magnasketch.drawing import load_drawing
+
+    cfg = load_config()
+    cat = load_drawing("example:cat", cfg)
+
+    def peak(**kw) -> float:  # noqa: ANN003
+        ref = plan(cat, cfg, **kw).reference
+        return float(np.linalg.norm(ref.acc, axis=1).max())
+
+    assert cfg.planning.line_accel_mps2 > cfg.planning.accel_mps2
+    assert peak() > 0.6  # the default: the lines may accelerate harder
+    assert peak(accel_mps2=0.5) <= 0.5 + 1e-6
+    assert peak(accel_mps2=0.5, line_accel_mps2=2.25) > 0.6  # the allowance, when asked for

@@ -25,7 +25,17 @@ def plan_cmd(
     source: str = typer.Argument(..., metavar="INPUT_OR_STROKES", help=_INPUT_HELP),
     output: Path = _OutputOpt,
     speed: float | None = typer.Option(None, "--speed", help="Max drawing speed (m/s)."),
-    accel: float | None = typer.Option(None, "--accel", help="Max acceleration (m/s^2)."),
+    accel: float | None = typer.Option(
+        None,
+        "--accel",
+        help="Max acceleration (m/s^2), everywhere: given alone it also bounds the straight lines.",
+    ),
+    line_accel: float | None = typer.Option(
+        None,
+        "--line-accel",
+        help="Acceleration allowed along the straight lines of a stroke (m/s^2; 0 = --accel; "
+        "default planning.line_accel_mps2, 2.25, unless --accel is given).",
+    ),
     profile: str | None = typer.Option(
         None, "--profile", help="trapezoid (default), finite-difference or inverse-curvature."
     ),
@@ -92,6 +102,7 @@ def plan_cmd(
     overrides = {
         "speed_mps": speed,
         "accel_mps2": accel,
+        "line_accel_mps2": line_accel,
         "dt_s": dt,
         "profile": profile,
         "smoothing_s": smooth,

@@ -35,7 +35,10 @@ def profile_name(name: str) -> str:
 
 
 def planning_settings(cfg: Config, **overrides: Any) -> PlanningConfig:
-    """``cfg.planning`` with ``overrides`` (PlanningConfig field names) applied and checked."""
+    """``cfg.planning`` with ``overrides`` (PlanningConfig field names) applied and checked.
+
+    An ``accel_mps2`` given without ``line_accel_mps2`` bounds every acceleration: the
+    straight-line allowance (``line_accel_mps2``) is then off unless given as well."""
     p = cfg.planning
     names = {f.name for f in dataclasses.fields(p)}
     unknown = sorted(set(overrides) - names)
@@ -44,6 +47,8 @@ def planning_settings(cfg: Config, **overrides: Any) -> PlanningConfig:
             f"unknown planning setting(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}"
         )
     given = {k: v for k, v in overrides.items() if v is not None}
+    if "accel_mps2" in given and "line_accel_mps2" not in given:
+        given["line_accel_mps2"] = 0.0  # an explicit acceleration limit bounds the lines too
     if given:
         p = dataclasses.replace(p, **given)
     check_settings(p)
