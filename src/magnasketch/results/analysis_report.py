@@ -72,6 +72,9 @@ def write_analysis_report(
         title=html.escape(title),
         stamp=datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
         nav=nav,
+        summary='<p class="verdict">The body against its setpoints: how far each flight\'s '
+        "position estimate was from the commanded position (per axis in cm, as in the paper's "
+        "table; spatial in mm). Not the ink on the board: see each run's report.html.</p>",
         body="\n".join(_section(*s) for s in sections),
     )
     path = out / "report.html"

@@ -49,6 +49,10 @@ CAPTIONS = {
     "control effort": "Motor commands of the optimised trajectory, with the hover command and "
     "the limits.",
     "d": "The strokes to draw, in order, on the board.",
+    "path": "The commanded path and the position estimate, seen from above.",
+    "over time": "The estimate's error against the command over the flight.",
+    "histograms": "How far the estimate was from the command: per axis at each instant, and as "
+    "the distance to the commanded path.",
 }
 
 
