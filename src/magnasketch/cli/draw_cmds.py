@@ -30,7 +30,7 @@ def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: st
     if m:
         typer.echo("")
         _row(
-            "ink distance from the strokes",
+            "spatial error (ink to the strokes)",
             m,
             "spatial_error_mean_m",
             "mm",
