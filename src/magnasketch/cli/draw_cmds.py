@@ -6,18 +6,23 @@ from pathlib import Path
 
 import typer
 
+from magnasketch.cli import drawing_opts as dopt
 from magnasketch.cli.app import app
 from magnasketch.cli.options import ConfigOpt, PresetOpt, get_config
+from magnasketch.cli.outputs import output_folder
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "cat.svg"
 
 
 def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: str, seed: int,
-          horizon: int | None) -> None:  # fmt: skip
+          horizon: int | None, drawing: dict[str, object] | None = None) -> None:  # fmt: skip
     from magnasketch.pipeline import run_draw
     from magnasketch.progress import stage
 
+    output_folder(out)
     cfg = get_config(preset, config)
+    if drawing:
+        cfg = dopt.with_drawing_options(cfg, drawing)
     res = run_draw(
         spec, out, cfg, uri=uri, seed=seed, horizon=horizon, say=typer.echo, progress=stage
     )
@@ -25,7 +30,7 @@ def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: st
     if m:
         typer.echo("")
         _row(
-            "spatial error (ink to strokes)",
+            "spatial error (ink to the strokes)",
             m,
             "spatial_error_mean_m",
             "mm",
@@ -34,10 +39,13 @@ def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: st
         )
         te = m.get("temporal_error_mean_m")
         if isinstance(te, dict):
-            typer.echo("  temporal error (estimate vs reference): " + ", ".join(
+            typer.echo("  body against its setpoints (mean |error|): " + ", ".join(
                 f"{k} {v * 1e3:.1f} mm" for k, v in te.items() if isinstance(v, int | float)))  # fmt: skip
         _row("coverage of the strokes", m, "coverage", "%", 100)
-        _row("stray ink", m, "stray_ink_m", "mm", 1e3)
+        stray, ink = m.get("stray_ink_m"), m.get("ink_length_m")
+        if isinstance(stray, int | float):
+            share = f" ({100 * stray / ink:.1f} % of the ink)" if isinstance(ink, int | float) and ink else ""
+            typer.echo(f"  stray ink (off the strokes): {stray * 1e3:.1f} mm{share}")
         _row("flight time", m, "flight_s", "s", 1)
     typer.echo(
         f"\nfiles in {out}/: " + ", ".join(p.name for p in res.files.values() if p.is_file())
@@ -74,12 +82,28 @@ def draw(
     config: Path | None = ConfigOpt,
     seed: int = typer.Option(0, help="Simulator noise seed."),
     horizon: int | None = typer.Option(None, "--horizon", "-N", help="MPC horizon (steps)."),
+    board: str | None = dopt.BoardOpt,
+    margin: str | None = dopt.MarginOpt,
+    fit: str | None = dopt.FitOpt,
+    rotate: float | None = dopt.RotateOpt,
+    start: str | None = dopt.StartOpt,
+    order: str | None = dopt.OrderOpt,
+    simplify: str | None = dopt.SimplifyOpt,
+    min_length: str | None = dopt.MinLengthOpt,
+    threshold: float | None = dopt.ThresholdOpt,
+    invert: bool | None = dopt.InvertOpt,
+    skeleton: str | None = dopt.SkeletonOpt,
+    font: str | None = dopt.FontOpt,
+    text_mode: str | None = dopt.TextModeOpt,
 ) -> None:
     """Draw INPUT: strokes -> timed reference -> MPC trajectory -> flight -> ink, metrics, report.
 
     Writes strokes.svg, preview.png, reference.csv, trajectory.csv, log.csv, ink.png, metrics.json and
-    report.html into the output folder; unchanged stages are reused on a re-run."""
-    _draw(input, output, preset, config, uri, seed, horizon)
+    report.html into the output folder; unchanged stages are reused on a re-run. The drawing
+    options (--board, --fit, --font, ...) are those of 'strokes'."""
+    overrides = dopt.drawing_overrides(board, margin, fit, rotate, start, order, simplify,
+                                       min_length, threshold, invert, skeleton, font, text_mode)  # fmt: skip
+    _draw(input, output, preset, config, uri, seed, horizon, overrides)
 
 
 @app.command("demo")
@@ -114,6 +138,7 @@ def compare(
     from magnasketch.paper.comparison import run_compare
     from magnasketch.progress import stage
 
+    output_folder(output)
     names = [d for d in (drawings.split(",") if drawings else []) if d] + ([input] if input else [])
     if not names:
         raise UserError("give a drawing or --drawings figure8,circle,cloud")
