@@ -158,8 +158,8 @@ def check_trajectory(
         raise UserError(
             f"the flight would use {ax} from {lo['xyz'.index(ax)]:+.3f} to "
             f"{hi['xyz'.index(ax)]:+.3f} m (world frame), outside the flight volume "
-            f"{flight_cfg.volume_min_m} .. {flight_cfg.volume_max_m}: move the board (--board) or widen "
-            "flight.volume_min_m / volume_max_m"
+            f"{flight_cfg.volume_min_m} .. {flight_cfg.volume_max_m}: move the board "
+            "(flight.board_origin_m, or calibrate-board) or widen flight.volume_min_m / volume_max_m"
         )
 
     draw_s = float(traj.t[-1] - traj.t[0])

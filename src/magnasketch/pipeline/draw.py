@@ -47,7 +47,7 @@ def run_draw(
     traj, trajectory_key = stages.trajectory(run, ref, reference_key, horizon)
     setpoints, setpoints_key = stages.setpoints(run, traj, ref, trajectory_key)
     metrics = stages.flight(run, setpoints, drawing, setpoints_key, uri, seed)
-    stages.report(run, drawing, ref, setpoints, metrics)
+    stages.report(run, drawing, ref, setpoints, metrics, notes)
     if run.reused:
         say(
             f"reused unchanged stages: {', '.join(run.reused)} (delete {run.out / CACHE} to redo them)"

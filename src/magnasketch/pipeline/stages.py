@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -228,9 +228,11 @@ def _fly(run: DrawRun, setpoints: Trajectory, drawing: Drawing, uri: str, seed: 
 
 
 def report(
-    run: DrawRun, drawing: Drawing, ref: Reference, setpoints: Trajectory, metrics: dict[str, Any]
+    run: DrawRun, drawing: Drawing, ref: Reference, setpoints: Trajectory, metrics: dict[str, Any],
+    notes: Sequence[str] = (),
 ) -> None:
-    """report.html from the files above (cheap, so always redone)."""
+    """report.html from the files above (cheap, so always redone); ``notes``: what the strokes
+    stage could not draw, shown as warnings."""
     from magnasketch.flightlog import read_flight_log
     from magnasketch.model.equilibrium import in_contact
     from magnasketch.results.report import write_report
@@ -250,4 +252,5 @@ def report(
         u_bounds=(cfg.model.u_min, cfg.model.u_max),
         title=f"Magnasketch: {run.spec}",
         cfg=cfg.results,
+        drawing_notes=notes,
     )
