@@ -192,10 +192,12 @@ def test_losing_the_base_stations(lost_s: float, within_s: float) -> None:
 
 
 def test_estimates_with_base_stations_in_view_are_unchanged() -> None:
-    # recorded before the attitude estimate error and the flight offset: without them the same
-    # seed gives the same estimates (their draws come from streams of their own)
+    # recorded before the attitude estimate error, the flight offset and the calibration's
+    # placement error: without them the same seed gives the same estimates (their draws come from
+    # streams of their own)
     cfg = override(load_config(), {"sim": {"attitude_error_deg": 0.0,
-                                           "lighthouse_flight_offset_m": [0.0, 0.0, 0.0]}}, "t")
+                                           "lighthouse_flight_offset_m": [0.0, 0.0, 0.0],
+                                           "calibration_placement_m": 0.0}}, "t")
     cf = VirtualCrazyflie(cfg, seed=0)
     cf.set_param("kalman.resetEstimation", 1)
     cf.hl_takeoff(0.25, 2.0)

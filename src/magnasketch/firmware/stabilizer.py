@@ -81,16 +81,16 @@ def _record(x, p, out, i):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def run_ticks(  # type: ignore[no-untyped-def]
-    x, p, h, n, tick0, mode, cmd, att_g, att_s, mel_g, mel_s, motor_p, motor_tau, pwm, u,
+    x, p, h, n, tick0, mode, cmd, att_gains, att_state, mel_gains, mel_state, motor_curve, motor_tau, pwm, u,
     gyro_noise, att_err, floor_z, crash_speed, out,
 ):  # fmt: skip
-    """Advance ``n`` ticks of ``h`` seconds from global tick ``tick0``. Mutates ``att_s``,
-    ``mel_s``, ``pwm`` (4, PWM counts), ``u`` (4, actual motor commands) and fills ``out``
+    """Advance ``n`` ticks of ``h`` seconds from global tick ``tick0``. Mutates ``att_state``,
+    ``mel_state``, ``pwm`` (4, PWM counts), ``u`` (4, actual motor commands) and fills ``out``
     (n, N_OUT). ``gyro_noise`` (n, 3) rad/s; ``att_err`` (2,) the attitude estimate's error,
     rad, a rotation about the body x then y axis: the controllers see the true attitude times
     it. Returns (x, flags)."""
     ut = np.empty(4)
-    pwm_to_u(pwm, motor_p, ut)
+    pwm_to_u(pwm, motor_curve, ut)
     alpha = 1.0 if motor_tau <= 0 else 1.0 - math.exp(-h / motor_tau)
     dt_att = 2 * h
     flags = 0
@@ -101,18 +101,18 @@ def run_ticks(  # type: ignore[no-untyped-def]
             if mode == MODE_OFF:
                 for j in range(4):
                     pwm[j] = 0.0
-                att_s[:] = 0.0
+                att_state[:] = 0.0
             else:
                 if mode == MODE_PID:
                     thrust = cmd[C_THRUST]
                     eul = euler_legacy_deg(q_est)
                     cr, cp, cy = attitude_rate_step(
-                        att_g, att_s, eul, gyro * (180.0 / math.pi),
+                        att_gains, att_state, eul, gyro * (180.0 / math.pi),
                         cmd[C_ROLL], cmd[C_PITCH], cmd[C_YAW], dt_att,
                     )  # fmt: skip
                 else:
                     thrust, cr, cp, cy = mellinger_step(
-                        mel_g, mel_s, q_est, gyro, cmd[C_SP : C_SP + 13],
+                        mel_gains, mel_state, q_est, gyro, cmd[C_SP : C_SP + 13],
                         cmd[C_EST : C_EST + 6], cmd[C_XYABS] > 0.5, dt_att,
                     )  # fmt: skip
                 if thrust <= 0:
@@ -120,7 +120,7 @@ def run_ticks(  # type: ignore[no-untyped-def]
                         pwm[j] = 0.0
                 else:
                     distribute(thrust, cr, cp, cy, pwm)
-            pwm_to_u(pwm, motor_p, ut)
+            pwm_to_u(pwm, motor_curve, ut)
         for j in range(4):
             u[j] += alpha * (ut[j] - u[j])
         x = rk4_step(x, u, p, h)
