@@ -146,7 +146,7 @@ def robustness(name: str, cfg, seeds: int, tmp: Path, online: bool = False) -> N
     ]  # fmt: skip
     print(f"\nrobustness of ours on {name} ({seeds} seeds; setpoints learned on the nominal model)")
     print(
-        f"{'case':24s} {'spatial mean':>15s} {'p95':>15s} {'temporal x':>15s} {'temporal y':>15s} {'coverage %':>15s} {'stray %':>15s}"
+        f"{'case':24s} {'spatial mean':>15s} {'p95':>15s} {'temporal x':>15s} {'temporal y':>15s} {'coverage %':>15s} {'stray %':>15s} {'aligned mean':>15s} {'aligned cov %':>15s}"
     )
     for label, fcfg, vk in cases:
         for mode in ("", "+ online") if online else ("",):
@@ -166,6 +166,8 @@ def robustness(name: str, cfg, seeds: int, tmp: Path, online: bool = False) -> N
                         "ty_mm",
                         "coverage_pct",
                         "stray_pct",
+                        "al_mean_mm",
+                        "al_cov_pct",
                     )
                 )
             )
