@@ -32,6 +32,7 @@ def test_draw_small_shape_end_to_end_and_reuse(tmp_path: Path) -> None:
     assert m["spatial_error_mean_m"] < 0.01
     assert m["ink_length_m"] > 0.5 * 2 * 3.1416 * 0.03  # a real line was drawn
     assert "report:" in res.stdout and "spatial error" in res.stdout
+    assert "the drawing's shape (after the best rigid fit)" in res.stdout
     html = (out / "report.html").read_text()
     assert "<img" in html and "data:image/png;base64" in html
     before = (out / "trajectory.csv").stat().st_mtime_ns

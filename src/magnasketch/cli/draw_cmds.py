@@ -46,11 +46,28 @@ def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: st
         if isinstance(stray, int | float):
             share = f" ({100 * stray / ink:.1f} % of the ink)" if isinstance(ink, int | float) and ink else ""
             typer.echo(f"  stray ink (off the strokes): {stray * 1e3:.1f} mm{share}")
+        _shape_rows(m)
         _row("flight time", m, "flight_s", "s", 1)
     typer.echo(
         f"\nfiles in {out}/: " + ", ".join(p.name for p in res.files.values() if p.is_file())
     )
     typer.echo(f"report: {(out / 'report.html').resolve()}")
+
+
+def _shape_rows(m: dict) -> None:
+    """The ink after the best rigid fit to the strokes, and how far that fit moved it."""
+    mean, cov, shift = (m.get(k) for k in ("aligned_spatial_error_mean_m", "aligned_coverage",
+                                           "placement_offset_m"))  # fmt: skip
+    if not isinstance(mean, int | float) or not isinstance(cov, int | float):
+        return
+    typer.echo(f"  the drawing's shape (after the best rigid fit): {mean * 1e3:.2f} mm (mean), "
+               f"coverage {cov * 100:.1f} %")  # fmt: skip
+    if isinstance(shift, dict) and isinstance(m.get("placement_yaw_deg"), int | float):
+        typer.echo(
+            f"  it sits ({shift['x'] * 1e3:+.1f}, {shift['y'] * 1e3:+.1f}) mm, "
+            f"{m['placement_yaw_deg']:+.1f} deg from where it was placed (the positioning moves "
+            "between calibrating the board and flying)"
+        )
 
 
 def _row(
