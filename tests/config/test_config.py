@@ -106,3 +106,10 @@ def test_the_paper_sequence_settings_of_old_files_load_in_the_paper_section(tmp_
     f.write_text("[paper]\ncontroller = 'lqr'\n")
     with pytest.raises(UserError, match="paper.controller"):
         load_config(toml_path=f)
+
+
+def test_a_paper_setting_given_under_its_old_and_new_name_is_refused(tmp_path) -> None:
+    f = tmp_path / "both.toml"
+    f.write_text("[sim]\nseq_hold_s = 1.0\n[paper]\nhold_s = 2.0\n")
+    with pytest.raises(UserError, match="paper.hold_s is set twice .*sim.seq_hold_s"):
+        load_config(toml_path=f)

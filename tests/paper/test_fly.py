@@ -58,3 +58,27 @@ def test_the_paper_profile_holds_high_then_streams_every_sample_once(tmp_path: P
     assert np.allclose(np.diff(log.col("t")[draw]), 0.01)
     # it took off and landed on the high-level commander: the landing ends on the floor
     assert log.col("true_z")[-1] < 0.0
+
+
+def test_an_abort_in_the_paper_profile_lands_at_once(tmp_path: Path) -> None:
+    cfg = load_config()
+    traj = circle_trajectory(1500)
+    backend = SimBackend(make_vehicle(cfg, noise="none", start_xy=(traj.pos[0, 0], traj.pos[0, 1])))
+    seq = FlightSequence(backend, traj, cfg, tmp_path / "log.csv", profile="paper",
+                         progress=lambda t: t > 8.0 and seq.request_abort("interrupted (Ctrl-C)"))  # fmt: skip
+    res = seq.run()
+    assert res.status == "aborted" and "Ctrl-C" in res.reason
+    log = read_flight_log(tmp_path / "log.csv")
+    draw = log.col("mode") == MODES.index("draw")
+    assert 0 < draw.sum() < len(traj)  # it stopped drawing
+    assert log.col("mode")[-1] == MODES.index("landed") and log.col("true_z")[-1] < 0.0
+    assert not seq.airborne
+
+
+def test_the_paper_profile_refuses_a_take_off_above_the_volume(tmp_path: Path) -> None:
+    cfg = load_config(overrides={"paper": {"takeoff_height_m": 1.5}})
+    backend = SimBackend(make_vehicle(cfg, noise="none"))
+    with pytest.raises(UserError, match="take-off or the approach"):
+        FlightSequence(backend, circle_trajectory(50), cfg, tmp_path / "log.csv",
+                       profile="paper").run()  # fmt: skip
+    assert not (tmp_path / "log.csv").exists()  # refused before anything was written

@@ -236,15 +236,27 @@ MOVED: dict[tuple[str, str], tuple[str, str]] = {
 """Settings that moved to another section: (section, old key) -> (section, new key)."""
 
 
+def _old_name(sec: str, key: str) -> str:
+    """The old ``section.key`` that :data:`MOVED` maps to ``sec.key``."""
+    return next(f"{s}.{k}" for (s, k), new in MOVED.items() if new == (sec, key))
+
+
 def _moved(values: dict[str, Any]) -> dict[str, Any]:
-    """``values`` with the settings of :data:`MOVED` under their new section and name."""
+    """``values`` with the settings of :data:`MOVED` under their new section and name; a setting
+    given under both names is refused."""
     out: dict[str, Any] = {}
+    given: dict[tuple[str, str], tuple[str, str]] = {}
     for sec, table in values.items():
         if not isinstance(table, dict):
             out[sec] = table
             continue
         for key, raw in table.items():
             new_sec, new_key = MOVED.get((sec, key), (sec, key))
+            if given.setdefault((new_sec, new_key), (sec, key)) != (sec, key):
+                raise UserError(
+                    f"{new_sec}.{new_key} is set twice (once under its old name "
+                    f"{_old_name(new_sec, new_key)}): keep [{new_sec}] {new_key} only"
+                )
             dest = out.setdefault(new_sec, {})
             if isinstance(dest, dict):
                 dest[new_key] = raw
@@ -341,6 +353,14 @@ def _validate(cfg: Config, source: str) -> None:
             )
     if not 0 <= cfg.flight.compensation_iterations <= 30:
         raise UserError(f"{source}: flight.compensation_iterations must be between 0 and 30")
+    pc = cfg.paper
+    for name, v in (("takeoff_duration_s", pc.takeoff_duration_s), ("goto_speed_mps",
+                    pc.goto_speed_mps), ("land_duration_s", pc.land_duration_s),
+                    ("waypoint_speed_mps", pc.waypoint_speed_mps)):  # fmt: skip
+        if not v > 0:
+            raise UserError(f"{source}: paper.{name} must be positive, got {v!r}")
+    if not all(a < b for a, b in zip(cfg.sim.room_min_m, cfg.sim.room_max_m, strict=True)):
+        raise UserError(f"{source}: sim.room_min_m must be below sim.room_max_m on every axis")
     if cfg.mpc.terminal not in ("lqr", "q"):
         raise UserError(f"{source}: mpc.terminal must be 'lqr' or 'q'")
 

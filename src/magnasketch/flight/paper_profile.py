@@ -10,7 +10,7 @@ then sleep that long), then the landing.
 
 One log row per 10 ms (one per waypoint in the baseline), the ``sp_*`` columns holding the setpoint
 sent, logged after the step it commanded, as the paper's scripts logged; no fault monitor (the
-scripts had none). A mixin of :class:`magnasketch.flight.sequence.FlightSequence`. The high-level
+scripts had none), but an abort (Ctrl-C) lands it at once. A mixin of :class:`magnasketch.flight.sequence.FlightSequence`. The high-level
 commands go to the virtual drone as cflib's defaults send them (yaw 0, setpoints truncated to mm);
 its high-level moves keep hovering if the link is lost, so these profiles fly on the built-in
 simulator only. Board frame.
@@ -34,8 +34,13 @@ class _Crashed(Exception):
     """Internal: the virtual drone crashed; the flight ends where it is."""
 
 
+class _Landing(Exception):
+    """Internal: an abort was asked for (Ctrl-C, a log that cannot be written): land now."""
+
+
 def volume_check(pos: np.ndarray, lo: np.ndarray, hi: np.ndarray, what: str) -> None:
-    """Refuse ``pos`` (N, 3; flight frame, m) with a row outside the box ``lo``..``hi``."""
+    """Refuse ``pos`` (N, 3, m) with a row outside the box ``lo``..``hi`` (the same frame: the
+    built-in simulator's board frame is its world frame)."""
     bad = np.any((pos < lo) | (pos > hi), axis=1)
     if bad.any():
         i = int(np.argmax(bad))
@@ -64,10 +69,21 @@ class PaperSteps:
     """The paper's take-off, approach, streaming or waypoints, and landing."""
 
     def _check_paper(self) -> None:
-        """Refuse what the paper's sequence cannot fly: outside the volume, not 100 Hz."""
-        flight_cfg = self.cfg.flight
+        """Refuse what the paper's sequence cannot fly, before connecting: another backend than
+        the built-in simulator, points outside the volume (the drawing, the take-off height above
+        the start, the held first point), a trajectory not at 100 Hz."""
+        if not isinstance(self.backend, SimBackend) or self.backend.name != "sim":
+            raise UserError(
+                "the paper's flight profile flies high-level moves that hover on when the link is "
+                "lost: it runs on the built-in simulator only"
+            )
+        flight_cfg, pc, pos = self.cfg.flight, self.cfg.paper, self.traj.pos
         what = "trajectory" if self.profile == "paper" else "reference"
-        volume_check(self.traj.pos, np.array(flight_cfg.volume_min_m), np.array(flight_cfg.volume_max_m), what)
+        lo, hi = np.array(flight_cfg.volume_min_m), np.array(flight_cfg.volume_max_m)
+        volume_check(pos, lo, hi, what)
+        extra = np.array([[pos[0, 0], pos[0, 1], pc.takeoff_height_m],
+                          pos[0] + [0.0, 0.0, max(pc.hold_height_m, pc.approach_height_m)]])  # fmt: skip
+        volume_check(extra, lo, hi, "the take-off or the approach")
         if self.profile == "paper" and abs(self.traj.dt - LOG_PERIOD_S) > 1e-6:
             raise UserError(
                 f"trajectory step is {self.traj.dt:g} s; the sequence streams at 100 Hz: "
@@ -76,12 +92,9 @@ class PaperSteps:
 
     def _fly_paper(self) -> None:
         b, pc = self.backend, self.cfg.paper
-        if not isinstance(b, SimBackend) or b.name != "sim":
-            raise UserError(
-                "the paper's flight profile flies high-level moves that hover on when the link is "
-                "lost: it runs on the built-in simulator only"
-            )
+        assert isinstance(b, SimBackend)  # _check_paper refused any other
         self._vehicle = b.vehicle
+        self._start = np.asarray(b.telemetry().pos, float).copy()  # where an emergency lands
         self._t0 = self._next = b.clock()
         self._sp_pos = self._sp_vel = np.full(3, np.nan)
         try:
@@ -97,15 +110,27 @@ class PaperSteps:
                 self._paper_stream()
             else:
                 self._paper_waypoints()
-            self._vehicle.notify_setpoint_stop(100)
-            self._vehicle.hl_land(0.0, pc.land_duration_s)
-            self._sp_pos = self._sp_vel = np.full(3, np.nan)
-            self._paper_wait(pc.land_duration_s + 0.3, "land")
-            self._paper_wait(0.5, "landed")
-            self._airborne = False
+            self._paper_land()
+        except _Landing:
+            self._event(f"aborting: {self._abort_reason}")
+            try:
+                self._paper_land()
+            except _Crashed:
+                self._airborne = False
         except _Crashed:
             self._airborne = False
             self.request_abort(self._vehicle.status)
+
+    def _paper_land(self) -> None:
+        """The scripts' landing: notify-stop, then a high-level landing of fixed duration."""
+        pc = self.cfg.paper
+        self._vehicle.notify_setpoint_stop(100)
+        self._vehicle.hl_land(0.0, pc.land_duration_s)
+        self._handed_over = True  # the high-level landing has the drone
+        self._sp_pos = self._sp_vel = np.full(3, np.nan)
+        self._paper_wait(pc.land_duration_s + 0.3, "land")
+        self._paper_wait(0.5, "landed")
+        self._airborne = False
 
     def _paper_rose(self) -> bool:
         """Off the floor by a centimetre after the take-off (a short one is still climbing)."""
@@ -187,3 +212,5 @@ class PaperSteps:
         self._tick(wait=False, sent=(self._sp_pos, self._sp_vel))
         if self._vehicle.crashed:
             raise _Crashed
+        if self._abort_reason is not None and self._airborne and not self._handed_over:
+            raise _Landing

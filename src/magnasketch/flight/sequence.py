@@ -8,14 +8,15 @@ streamed ``hold_s``) -> draw (the trajectory's full-state setpoints, one per sam
 deadline-paced timer) -> lift -> goto (above the landing point) -> land (high-level, handed over
 in the air) -> landed (high-level stop once on the ground; disarm; parameters restored).
 
-Every airborne phase up to the landing is streamed (:mod:`magnasketch.flight.moves`), so the
+In this profile (``ours``, the only one a real drone flies) every airborne phase up to the
+landing is streamed (:mod:`magnasketch.flight.moves`), so the
 firmware's commander watchdog guards all of them: if the link breaks, the drone levels out after
 0.5 s and its supervisor stops the motors after 2 s, at most the take-off height above the board
 (a high-level take-off or move would instead hover until the battery is flat). The landing is the
 high-level commander's: it ends on the ground, motors stopped by the drone, link or no link.
 
-Faults: Ctrl-C (:meth:`FlightSequence.request_abort`), an exception, low battery, leaving the
-volume or losing the position fix lead to ``abort`` (a lift from where the drone is) and the normal
+Faults (``ours``): Ctrl-C (:meth:`FlightSequence.request_abort`), an exception, low battery,
+leaving the volume or losing the position fix lead to ``abort`` (a lift from where the drone is) and the normal
 landing. A lost link is reported (:class:`LinkLost`), a best-effort high-level landing is sent, the
 log is kept. No motors-off command is ever sent while airborne; every tick writes one log row,
 flushed.

@@ -68,5 +68,6 @@ class StageCache:
         atomic_write_text(self.folder / CACHE, json.dumps(self.keys, indent=1))
 
     def drop(self, stage: str) -> None:
-        """Forget ``stage``'s key (written with the next :meth:`store`)."""
+        """Forget ``stage``'s key and write the cache file (its files are about to change)."""
         self.keys.pop(stage, None)
+        atomic_write_text(self.folder / CACHE, json.dumps(self.keys, indent=1))

@@ -165,8 +165,8 @@ def setpoints(
     from magnasketch.trajectory import read_trajectory
 
     cfg, fc = run.cfg, run.cfg.flight
-    key = stage_key("setpoints", trajectory_key, fc.setpoints, fc.controller,
-                    fc.compensation_iterations, fc.learn_tip, asdict(cfg.sim), asdict(cfg.model))  # fmt: skip
+    # the learning flies the whole flight sequence with cfg.flight (gains it writes, speeds, hold)
+    key = stage_key("setpoints", trajectory_key, asdict(fc), asdict(cfg.sim), asdict(cfg.model))
     if fc.setpoints != "compensated":
         return traj, key
     sp = run.cached(

@@ -87,10 +87,12 @@ def simulated_calibration(
     pts = np.column_stack([nominal, np.zeros(len(nominal))])
     drift = rng.normal(0.0, cfg.lighthouse_bias_m, 3) if cfg.lighthouse_bias_m > 0 else np.zeros(3)
     jitter = rng.normal(size=pts.shape) * jitter_sd(cfg) / math.sqrt(_independent_samples(cfg))
-    # the person holds the stylus tip near each mark, not on it (own stream: the other draws stay)
+    # the person holds the stylus tip near each mark, not on it (a stream of its own, spawned
+    # whatever the placement error, so the other draws and streams stay those of the seed)
+    placement_rng = rng.spawn(1)[0]
     placed = pts.copy()
     if cfg.calibration_placement_m > 0:
-        placed[:, 0:2] += rng.spawn(1)[0].normal(0.0, cfg.calibration_placement_m, (len(pts), 2))
+        placed[:, 0:2] += placement_rng.normal(0.0, cfg.calibration_placement_m, (len(pts), 2))
     measured = placed + field(placed) + drift + jitter
     if grid == 1:
         return BoardPose(origin_m=tuple(float(v) for v in measured[0]))  # type: ignore[arg-type]
@@ -205,6 +207,8 @@ class LighthouseEstimator:
             if self.on and how != "none"
             else BoardPose()
         )
+        if not (self.on and how != "none"):
+            rng.spawn(1)  # the calibration's stream, unused: the streams below stay the seed's
         self._phi = (
             math.exp(-dt / cfg.lighthouse_bias_tau_s) if cfg.lighthouse_bias_tau_s > 0 else 0.0
         )

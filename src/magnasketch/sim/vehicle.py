@@ -1,6 +1,6 @@
 """The virtual Crazyflie: firmware + 1 kHz physics + Lighthouse-like estimate + ink board.
 
-Interface (:class:`magnasketch.firmware.interface.Vehicle`, used by the simulator sequences, the
+Interface (:class:`magnasketch.firmware.interface.Vehicle`, used by the flight sequence through the
 in-process flight backend and the CRTP-over-UDP ``sim-server``, plus the simulator's own calls)::
 
     cf = VirtualCrazyflie(cfg, seed=0, controller="pid", noise="lighthouse", truth=None,
