@@ -108,7 +108,8 @@ def test_emergency_stop_locks_and_a_reboot_unlocks(serve) -> None:  # noqa: ANN0
         pk.set_header(CRTPPort.PLATFORM, 0)
         pk.data = bytes([1, 0])  # disarm
         scf.cf.send_packet(pk)
-        assert srv.wait_for(lambda: not v.supervisor.armed, 1.0)
+        # cflib's radio thread sends it: a loaded machine may take a while (returns at once)
+        assert srv.wait_for(lambda: not v.supervisor.armed, 3.0)
     assert "emergency_stop" in srv.record.kinds() and "reboot" in srv.record.kinds()
 
 
