@@ -83,6 +83,7 @@ def _row(
 
 
 @app.command("draw")
+@dopt.takes_drawing_options
 def draw(
     input: str = typer.Argument(
         ..., help="SVG, PNG/JPEG, x,y CSV, text:Hello or shape:figure8 (see 'strokes --help')."
@@ -99,28 +100,14 @@ def draw(
     config: Path | None = ConfigOpt,
     seed: int = typer.Option(0, help="Simulator noise seed."),
     horizon: int | None = typer.Option(None, "--horizon", "-N", help="MPC horizon (steps)."),
-    board: str | None = dopt.BoardOpt,
-    margin: str | None = dopt.MarginOpt,
-    fit: str | None = dopt.FitOpt,
-    rotate: float | None = dopt.RotateOpt,
-    start: str | None = dopt.StartOpt,
-    order: str | None = dopt.OrderOpt,
-    simplify: str | None = dopt.SimplifyOpt,
-    min_length: str | None = dopt.MinLengthOpt,
-    threshold: float | None = dopt.ThresholdOpt,
-    invert: bool | None = dopt.InvertOpt,
-    skeleton: str | None = dopt.SkeletonOpt,
-    font: str | None = dopt.FontOpt,
-    text_mode: str | None = dopt.TextModeOpt,
+    drawing: dict[str, object] | None = None,
 ) -> None:
     """Draw INPUT: strokes -> timed reference -> MPC trajectory -> flight -> ink, metrics, report.
 
     Writes strokes.svg, preview.png, reference.csv, trajectory.csv, log.csv, ink.png, metrics.json and
     report.html into the output folder; unchanged stages are reused on a re-run. The drawing
     options (--board, --fit, --font, ...) are those of 'strokes'."""
-    overrides = dopt.drawing_overrides(board, margin, fit, rotate, start, order, simplify,
-                                       min_length, threshold, invert, skeleton, font, text_mode)  # fmt: skip
-    _draw(input, output, preset, config, uri, seed, horizon, overrides)
+    _draw(input, output, preset, config, uri, seed, horizon, drawing)
 
 
 @app.command("demo")

@@ -18,25 +18,13 @@ _INPUT_HELP = (
 
 
 @app.command("strokes")
+@dopt.takes_drawing_options
 def strokes_cmd(
     source: str = typer.Argument(..., metavar="INPUT", help=_INPUT_HELP),
     output: Path = typer.Option(
         Path("strokes.svg"), "--output", "-o", help="strokes.svg to write."
     ),
     preview: Path | None = typer.Option(None, "--preview", help="Also write a preview PNG."),
-    board: str | None = dopt.BoardOpt,
-    margin: str | None = dopt.MarginOpt,
-    fit: str | None = dopt.FitOpt,
-    rotate: float | None = dopt.RotateOpt,
-    start: str | None = dopt.StartOpt,
-    order: str | None = dopt.OrderOpt,
-    simplify: str | None = dopt.SimplifyOpt,
-    min_length: str | None = dopt.MinLengthOpt,
-    threshold: float | None = dopt.ThresholdOpt,
-    invert: bool | None = dopt.InvertOpt,
-    skeleton: str | None = dopt.SkeletonOpt,
-    font: str | None = dopt.FontOpt,
-    text_mode: str | None = dopt.TextModeOpt,
     split_factor: float | None = typer.Option(
         None, "--split-factor", help="Point CSV: gap over this many median spacings lifts the pen."
     ),
@@ -46,6 +34,7 @@ def strokes_cmd(
     as_json: bool = typer.Option(False, "--json", help="Print the statistics as JSON."),
     preset: str | None = PresetOpt,
     config: Path | None = ConfigOpt,
+    drawing: dict[str, object] | None = None,
 ) -> None:
     """Turn INPUT into ordered strokes on the board and write strokes.svg (board mm, order kept)."""
     import json
@@ -56,8 +45,7 @@ def strokes_cmd(
 
     output_file(output, example="strokes.svg")
     output_file(preview, "--preview", "preview.png")
-    overrides = dopt.drawing_overrides(board, margin, fit, rotate, start, order, simplify,
-                                       min_length, threshold, invert, skeleton, font, text_mode)  # fmt: skip
+    overrides = drawing or dopt.drawing_overrides()
     if split_factor is not None:
         overrides["drawing"]["points_split_factor"] = split_factor  # type: ignore[index]
     if y_up:

@@ -8,7 +8,11 @@ or an error that suggests an option works on whichever of these commands printed
 from __future__ import annotations
 
 import dataclasses
+import functools
+import inspect
 import re
+from collections.abc import Callable
+from typing import Any
 
 import typer
 
@@ -116,6 +120,42 @@ def drawing_overrides(
         "board": {k: v for k, v in board_keys.items() if v is not None},
         "drawing": {k: v for k, v in drawing_keys.items() if v is not None},
     }
+
+
+_OPTIONS: dict[str, tuple[object, Any]] = {
+    "board": (str | None, BoardOpt),
+    "margin": (str | None, MarginOpt),
+    "fit": (str | None, FitOpt),
+    "rotate": (float | None, RotateOpt),
+    "start": (str | None, StartOpt),
+    "order": (str | None, OrderOpt),
+    "simplify": (str | None, SimplifyOpt),
+    "min_length": (str | None, MinLengthOpt),
+    "threshold": (float | None, ThresholdOpt),
+    "invert": (bool | None, InvertOpt),
+    "skeleton": (str | None, SkeletonOpt),
+    "font": (str | None, FontOpt),
+    "text_mode": (str | None, TextModeOpt),
+}
+"""The drawing options by parameter name: (type, Typer option)."""
+
+
+def takes_drawing_options(command: Callable[..., Any]) -> Callable[..., Any]:
+    """Give a CLI command the drawing options: Typer sees them after the command's own
+    parameters, and the command receives them parsed as its ``drawing`` parameter
+    (:func:`drawing_overrides`)."""
+    sig = inspect.signature(command)
+    own = [p for name, p in sig.parameters.items() if name != "drawing"]
+    added = [inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=option,
+                               annotation=kind) for name, (kind, option) in _OPTIONS.items()]  # fmt: skip
+
+    @functools.wraps(command)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        given = {name: kwargs.pop(name, None) for name in _OPTIONS}
+        return command(*args, drawing=drawing_overrides(**given), **kwargs)
+
+    run.__signature__ = sig.replace(parameters=[*own, *added])  # type: ignore[attr-defined]
+    return run
 
 
 def with_drawing_options(cfg: Config, overrides: dict[str, object]) -> Config:

@@ -21,6 +21,7 @@ _PlotOpt = typer.Option(None, "--plot", help="Also write a speed-profile PNG.")
 
 
 @app.command("plan")
+@dopt.takes_drawing_options
 def plan_cmd(
     source: str = typer.Argument(..., metavar="INPUT_OR_STROKES", help=_INPUT_HELP),
     output: Path = _OutputOpt,
@@ -65,19 +66,7 @@ def plan_cmd(
     ),
     preset: str | None = PresetOpt,
     config: Path | None = ConfigOpt,
-    board: str | None = dopt.BoardOpt,
-    margin: str | None = dopt.MarginOpt,
-    fit: str | None = dopt.FitOpt,
-    rotate: float | None = dopt.RotateOpt,
-    start: str | None = dopt.StartOpt,
-    order: str | None = dopt.OrderOpt,
-    simplify: str | None = dopt.SimplifyOpt,
-    min_length: str | None = dopt.MinLengthOpt,
-    threshold: float | None = dopt.ThresholdOpt,
-    invert: bool | None = dopt.InvertOpt,
-    skeleton: str | None = dopt.SkeletonOpt,
-    font: str | None = dopt.FontOpt,
-    text_mode: str | None = dopt.TextModeOpt,
+    drawing: dict[str, object] | None = None,
 ) -> None:
     """Time the strokes: speed profile, pen lifts and touch-downs, sampled every dt. A drawing
     input (not a strokes.svg) takes the drawing options of 'strokes' (--board, --fit, ...)."""
@@ -96,9 +85,8 @@ def plan_cmd(
         raise UserError(f"--format must be 'csv' or 'paper', got {fmt!r}")
     output_file(output, example="reference.csv")
     output_file(plot, "--plot", "speed.png")
-    cfg = dopt.with_drawing_options(get_config(preset, config), dopt.drawing_overrides(
-        board, margin, fit, rotate, start, order, simplify, min_length, threshold, invert,
-        skeleton, font, text_mode))  # fmt: skip
+    cfg = dopt.with_drawing_options(get_config(preset, config),
+                                    drawing or dopt.drawing_overrides())  # fmt: skip
     overrides = {
         "speed_mps": speed,
         "accel_mps2": accel,
