@@ -8,7 +8,9 @@ makes the numbers exact repeats. Measured at the commit that added this test wit
 ``magnasketch draw "shape:rect:w=0.04,h=0.03" --seed 0 -o out`` (seeds 1 and 2 in brackets, not
 tested): spatial mean 0.53 mm (0.53, 0.53), p95 1.10 mm (1.29, 1.11), coverage 98.9 % (99.3,
 99.3), stray ink 0, after alignment mean 0.43 mm. The bounds are 1.4x those (for coverage, 1.4x
-the uncovered share), so a change that makes the drawing twice as bad fails here.
+the uncovered share), so a change that makes the drawing twice as bad fails here. With the
+calibration's placement error that came later (seed 0, the same command with the flight offset
+off): 0.51 mm, p95 1.12 mm, coverage 99.6 %, stray ink 0, aligned 0.45 mm: inside the bounds.
 """
 
 from __future__ import annotations
@@ -46,15 +48,16 @@ def test_ink_covers_the_strokes_and_nothing_else(metrics: dict) -> None:
 
 
 def test_a_drawing_moved_by_the_positioning_is_still_the_same_shape(tmp_path: Path) -> None:
-    """With the default offset between calibrating the board and this flight (seed 2: 0.7 /
-    -2.8 / 0.4 mm), the ink moves as a whole: the alignment finds the shift the positioning made
-    and the shape holds (measured: aligned mean 0.52 mm, coverage 100 %, shift (-0.75, 3.48) mm;
-    as placed 2.0 mm, coverage 43 %)."""
+    """With the default offset between calibrating the board and this flight (seed 2: 3.6 /
+    -1.6 / 0.2 mm) and the default calibration placement error, the ink moves as a whole: the
+    alignment finds the shift the positioning made and the shape holds (measured with
+    ``run_draw(RECT, out, load_config(), seed=2)``: aligned mean 0.69 mm, coverage
+    99.3 %, shift (-2.95, +2.20) mm; as placed 2.2 mm, coverage 14 %)."""
     cfg = load_config()
     m = run_draw(RECT, tmp_path, cfg, seed=2, say=lambda s: None).metrics
     offset = VirtualCrazyflie(cfg, seed=2).estimator.flight_offset  # estimate = truth + offset
     shift = m["placement_offset_m"]
     assert shift["x"] == pytest.approx(-offset[0], abs=1e-3)
     assert shift["y"] == pytest.approx(-offset[1], abs=1e-3)
-    assert m["aligned_spatial_error_mean_m"] < 1.4 * 0.52e-3 and m["aligned_coverage"] > 0.98
+    assert m["aligned_spatial_error_mean_m"] < 1.4 * 0.69e-3 and m["aligned_coverage"] > 0.98
     assert m["spatial_error_mean_m"] > 2 * m["aligned_spatial_error_mean_m"]  # as placed: worse

@@ -78,7 +78,7 @@ CALIBRATION_SAMPLES = 100
 
 def simulated_calibration(
     field: DistortionField, cfg: SimConfig, rng: np.random.Generator,
-    board_wh_m: tuple[float, float], grid: int,
+    board_wh_m: tuple[float, float], grid: int, placement_rng: np.random.Generator | None = None,
 ) -> BoardPose:  # fmt: skip
     """The board pose (and map) ``calibrate-board`` would measure in this positioning error; with
     ``grid`` = 1 only the board origin is measured (its estimate becomes the pose's origin)."""
@@ -87,9 +87,8 @@ def simulated_calibration(
     pts = np.column_stack([nominal, np.zeros(len(nominal))])
     drift = rng.normal(0.0, cfg.lighthouse_bias_m, 3) if cfg.lighthouse_bias_m > 0 else np.zeros(3)
     jitter = rng.normal(size=pts.shape) * jitter_sd(cfg) / math.sqrt(_independent_samples(cfg))
-    # the person holds the stylus tip near each mark, not on it (a stream of its own, spawned
-    # whatever the placement error, so the other draws and streams stay those of the seed)
-    placement_rng = rng.spawn(1)[0]
+    # the person holds the stylus tip near each mark, not on it (a stream of its own)
+    placement_rng = placement_rng or rng.spawn(1)[0]
     placed = pts.copy()
     if cfg.calibration_placement_m > 0:
         placed[:, 0:2] += placement_rng.normal(0.0, cfg.calibration_placement_m, (len(pts), 2))
@@ -199,16 +198,17 @@ class LighthouseEstimator:
         self.field = DistortionField(
             rng, field_sd if self.on else 0.0, cfg.lighthouse_field_scale_m
         )
+        # streams of their own (calibration placement, attitude error, flight offset), so the
+        # position noise draws of a seed stay the same whichever of them is on
+        placement_rng, self._att_rng, offset_rng = rng.spawn(3)
         how = cfg.board_calibration
         self.calibration = (
             simulated_calibration(
-                self.field, cfg, rng, board_wh_m, board_grid if how == "grid" else 1
+                self.field, cfg, rng, board_wh_m, board_grid if how == "grid" else 1, placement_rng
             )
             if self.on and how != "none"
             else BoardPose()
         )
-        if not (self.on and how != "none"):
-            rng.spawn(1)  # the calibration's stream, unused: the streams below stay the seed's
         self._phi = (
             math.exp(-dt / cfg.lighthouse_bias_tau_s) if cfg.lighthouse_bias_tau_s > 0 else 0.0
         )
@@ -232,7 +232,6 @@ class LighthouseEstimator:
         self.lh_active = LH_ALL_ACTIVE if self.visible else 0
         self._last_pos = np.zeros(3)
         # own stream, so the position noise draws stay those of the same seed without it
-        self._att_rng = rng.spawn(1)[0]
         self._att_sd = math.radians(cfg.attitude_error_deg) if self.on else 0.0
         tau = cfg.attitude_error_tau_s
         self._att_phi = math.exp(-dt / tau) if tau > 0 else 0.0
@@ -240,7 +239,7 @@ class LighthouseEstimator:
         # where the positioning puts the board now against where calibrate-board found it: drawn
         # once per flight, from a stream of its own (the other draws stay those of the seed)
         offset_sd = np.asarray(cfg.lighthouse_flight_offset_m, float) if self.on else np.zeros(3)
-        self.flight_offset = rng.spawn(1)[0].normal(0.0, 1.0, 3) * offset_sd
+        self.flight_offset = offset_rng.normal(0.0, 1.0, 3) * offset_sd
 
     @property
     def position_variance(self) -> np.ndarray:
