@@ -59,5 +59,6 @@ def test_a_drawing_moved_by_the_positioning_is_still_the_same_shape(tmp_path: Pa
     shift = m["placement_offset_m"]
     assert shift["x"] == pytest.approx(-offset[0], abs=1e-3)
     assert shift["y"] == pytest.approx(-offset[1], abs=1e-3)
-    assert m["aligned_spatial_error_mean_m"] < 1.4 * 0.69e-3 and m["aligned_coverage"] > 0.98
+    # the bound is 1.4x the first measurement (0.52 mm, before the placement error)
+    assert m["aligned_spatial_error_mean_m"] < 1.4 * 0.52e-3 and m["aligned_coverage"] > 0.98
     assert m["spatial_error_mean_m"] > 2 * m["aligned_spatial_error_mean_m"]  # as placed: worse
