@@ -32,7 +32,7 @@ def test_refine_learns_on_a_drone_weaker_and_slower_than_the_model(folder: Path,
     first, last = res.records[0], res.records[-1]
     assert [r.status for r in res.records] == ["landed"] * 3
     # the estimate-based tip error, what the learning sees
-    assert last.tip_error_mean_m < 0.75 * first.tip_error_mean_m, res.records
+    assert last.tip_error_mean_m < 0.4 * first.tip_error_mean_m, res.records
     assert first.tip_error_mean_m > 1.5e-3  # the weaker, slower drone really is off at first
     # the truth: the simulator's stylus tip and its ink (never seen by the learning)
     truth = []
