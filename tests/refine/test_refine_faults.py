@@ -128,3 +128,21 @@ def test_ctrl_c_lands_and_keeps_what_was_learned(folder: Path, model, how: str) 
     f2 = read_trajectory(folder / "refine" / "flight_2" / "setpoints.csv").command
     assert np.allclose(kept, f2) and not np.allclose(kept, before)
     assert np.allclose(read_trajectory(folder / "setpoints.before-refine.csv").command, before)
+
+
+def test_not_wiping_the_board_stops_after_the_flight_flown(folder: Path, model) -> None:  # noqa: ANN001
+    cfg = nominal_config()
+    d = read_draw_output(folder)
+    before = (folder / "setpoints.csv").read_text()
+    asked: list[int] = []
+
+    def confirm(k: int) -> bool:
+        asked.append(k)
+        return False
+
+    res = refine(d, cfg, BoardPose(), sim_backends(perturbed_config(cfg), _start(d)), flights=3,
+                 model=model, confirm=confirm, say=lambda s: None)  # fmt: skip
+    assert asked == [2] and len(res.records) == 1 and "not wiped" in res.stopped
+    assert res.best_flight == 1 and not res.written  # flight 1 flew draw's own setpoints
+    assert (folder / "setpoints.csv").read_text() == before
+    assert not (folder / "setpoints.before-refine.csv").exists()

@@ -72,8 +72,8 @@ def refine(
     ``cfg``: the user's configuration (the learning model's simulator, the flight settings);
     ``backend_for(k)``: a fresh backend for flight k (1-based); ``model``: the learning model
     (default: identified in the simulator with ``cfg``); ``confirm(k)``: asked before flight
-    k >= 2 (wipe the board), False stops. A KeyboardInterrupt is re-raised once the best setpoints
-    are written."""
+    k >= 2 (wipe the board), False stops. A KeyboardInterrupt (or any other error) is re-raised
+    once the best setpoints and the summary are written."""
     st = settings or LearningSettings()
     traj, ref = draw.setpoints, draw.reference
     assert traj.command is not None
@@ -113,10 +113,11 @@ def refine(
                 cmd, n_clipped = bounds.clip(base, base + step)
                 if n_clipped:
                     say(f"  {n_clipped} setpoints held back at the bounds ({why})")
-    except KeyboardInterrupt as e:
+    except BaseException as e:  # Ctrl-C, or anything else: keep what was learned, then raise
         if isinstance(e, _Interrupted):
             out.records.append(e.record)
-        out.stopped = f"stopped: {CTRL_C}; the drone was landed"
+        out.stopped = (f"stopped: {CTRL_C}; the drone was landed" if isinstance(e, KeyboardInterrupt)
+                       else f"stopped: {e}")  # fmt: skip
         _finish(draw, out, best, say)
         raise
     _finish(draw, out, best, say)
