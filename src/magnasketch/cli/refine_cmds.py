@@ -52,6 +52,7 @@ def refine_cmd(
 
     from magnasketch.board import BoardPose, parse_board
     from magnasketch.errors import UserError
+    from magnasketch.flight.backend import Backend
     from magnasketch.flight.run import make_backend
     from magnasketch.refine import LearningSettings, read_draw_output, refine
 
@@ -68,7 +69,7 @@ def refine_cmd(
     cfg = dataclasses.replace(cfg, flight=fc)
     start = (float(draw.setpoints.pos[0, 0]), float(draw.setpoints.pos[0, 1]))
 
-    def backend_for(k: int):  # noqa: ANN202
+    def backend_for(k: int) -> Backend:
         return make_backend(uri, cfg, pose, seed=seed + k - 1, start_xy=start)
 
     def confirm(k: int) -> bool:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -166,7 +167,7 @@ class _Interrupted(KeyboardInterrupt):
         self.record = record
 
 
-def _measure_into(rec: FlightRecord, folder, flown: Trajectory, draw: DrawOutput, cfg: Config,  # noqa: ANN001
+def _measure_into(rec: FlightRecord, folder: Path, flown: Trajectory, draw: DrawOutput, cfg: Config,
                   model: ClosedLoopModel) -> Tracking | None:  # fmt: skip
     """Fill ``rec``'s errors from the flight's log; the tracking (None without a log)."""
     try:

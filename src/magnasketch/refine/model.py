@@ -16,6 +16,7 @@ sample; the learning aims the estimated tip at the ink plus that offset.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,7 +101,8 @@ def probe_signal(traj: Trajectory, amplitude_m: float, seed: int = 0,
 
 
 def identify_in_sim(traj: Trajectory, ref: Reference, cfg: Config, *, probe_m: float = 0.0015,
-                    taps: int = 200, say=None) -> ClosedLoopModel:  # noqa: ANN001 # fmt: skip
+                    taps: int = 200,
+                    say: Callable[[str], None] | None = None) -> ClosedLoopModel:  # fmt: skip
     """The model for ``traj`` (with its setpoints) and ``ref``, from two simulated flights with
     ``cfg`` (see the module doc). ``say(line)``: progress lines."""
     tip_m = tip_body_m(cfg)
