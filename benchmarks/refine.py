@@ -1,29 +1,32 @@
-"""refine on drones the client does not know, over UDP with stock cflib (not run in CI).
+"""identify + refine on drones the client does not know, over UDP with stock cflib (not run in CI).
 
-    python benchmarks/refine.py [--drawings text:hi,example:cat,shape:figure8] [--drones all]
-        [--flights 3] [--out out/bench-refine] [--learn structured|free] [--evals 0]
+    python benchmarks/refine.py [--drawings text:hi,example:cat,shape:figure8] [--drones default]
+        [--flights 3] [--out out/bench-refine] [--no-identify] [--unweighed] [--evals 0]
         [--in-process] [--list]
 
-For each drawing, ``magnasketch draw`` runs once with the nominal configuration (its setpoints are
-learned in the simulator on the nominal drone). For each drone, a ``magnasketch sim-server`` is
-started with the drone's hidden configuration (``-c hidden.toml``; the perturbation reaches only
-the server's vehicle) and the drawing's strokes, and ``magnasketch refine COPY --uri udp://...
---flights N --yes`` flies a copy of the draw folder with the nominal configuration. The server
-records every flight from the simulator's truth (``flight_NNN/metrics.json``): flight 1 flies
-draw's setpoints (the nominal learning without refine), the last one the setpoints refine learned
-from the flights before it. The table shows the truth of both, aligned (the shape after the best
-rigid fit: the positioning moves the drawing as a whole between calibrating the board and flying)
-as ``fly`` scores it; ``kept`` is the flight whose setpoints refine wrote back, ``est`` refine's
-estimate-based tip error (what it learns from), ``skip`` the setpoints the sender skipped (a
-loaded machine falls behind real time). Targets: spatial mean <= 1.0 mm, p95 <= 3 mm, coverage
->= 98 %, stray ink <= 1 % of the ink length. One flight's ink varies with the estimate's noise
-(on a small drawing, 0.5-0.9 mm aligned for the same setpoints over five seeds): ``--evals E``
-then flies draw's and the kept setpoints E times each (the same seeds in-process) and prints the
-means side by side.
+Each drone (benchmarks/refine_drones.py) is a TOML given only to a ``magnasketch sim-server -c
+hidden.toml -o DIR --strokes S.svg`` (the client never reads it). For each drawing and drone, on
+one server:
 
-``--in-process``: the same, with the hidden drone flown in simulated time in this process (the
+1. ``fly`` the setpoints of ``magnasketch draw`` with the nominal configuration: the nominal
+   learning, without identify or refine;
+2. ``magnasketch identify --uri udp://... --mass-kg M -o drone.toml`` (once per drone, reused for
+   the other drawings; ``--mass-kg`` is the weighed mass, as the README asks; ``--unweighed``
+   leaves it out);
+3. ``magnasketch draw SPEC -c drone.toml``: the simulator's learning on the identified drone;
+4. ``magnasketch refine DRAWN --uri udp://... -c drone.toml --flights N --yes``: its flight 1
+   flies step 3's setpoints (identify alone), the last one what refine learned.
+
+The server scores every flight from the simulator's truth (``flight_NNN/metrics.json``); the
+table shows it aligned (the shape after the best rigid fit, as ``fly`` scores it). Targets after
+identify and refine: spatial mean <= 1.0 mm, p95 <= 3 mm, coverage >= 98 %, stray ink <= 1 % of
+the ink length; after identify alone: p95 <= 5 mm, coverage >= 95 %. ``--no-identify`` skips
+steps 2-3 (refine with the nominal configuration). ``--evals E`` then flies step 3's and the kept
+setpoints E times more each, alternately.
+
+``--in-process``: the same with the hidden drone flown in simulated time in this process (the
 server's latency and loss as ``sim.radio_latency_s`` / ``radio_loss``), for numbers a loaded
-machine cannot spoil; the truth is then the in-process flight's own metrics.json.
+machine cannot spoil.
 """
 
 from __future__ import annotations
@@ -40,55 +43,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-DRONES: dict[str, dict] = {
-    "nominal": {},
-    "thrust-10%": {"sim": {"motor_thrust_poly_N": "x0.90"}},
-    "thrust+10%": {"sim": {"motor_thrust_poly_N": "x1.10"}},
-    "mass+10%": {"model": {"airframe_mass_kg": 0.033}},
-    "mass-10%": {"model": {"airframe_mass_kg": 0.027}},
-    "friction x2": {"model": {"friction_mu": 0.16}},
-    "friction x0.5": {"model": {"friction_mu": 0.04}},
-    "arm +50%": {"model": {"arm_k_vertical_Npm": 30.0, "arm_k_radial_Npm": 30.0}},
-    "arm -50%": {"model": {"arm_k_vertical_Npm": 10.0, "arm_k_radial_Npm": 10.0}},
-    "magnet +50%": {"model": {"magnet_pull_N": 0.045}},
-    "magnet -50%": {"model": {"magnet_pull_N": 0.015}},
-    "stylus 5 mm off": {"model": {"stylus_tip_m": [0.005, 0.0, -0.06]}},
-    "estimate 10 ms": {"sim": {"estimate_delay_s": 0.010}},
-    "estimate 20 ms": {"sim": {"estimate_delay_s": 0.020}},
-    "motors x2 slower": {"sim": {"motor_tau_s": 0.030}},
-    "latency 15 ms + 3 % loss": {"server": ["--delay-ms", "15", "--drop", "0.03"]},
-    "weak+heavy+late": {"sim": {"motor_thrust_poly_N": "x0.93", "estimate_delay_s": 0.015},
-                        "model": {"airframe_mass_kg": 0.0315}},
-    "sticky": {"model": {"friction_mu": 0.16, "magnet_pull_N": 0.045, "arm_k_radial_Npm": 10.0}},
-    "all at once": {"sim": {"motor_thrust_poly_N": "x0.95", "estimate_delay_s": 0.010,
-                            "motor_tau_s": 0.030},
-                    "model": {"airframe_mass_kg": 0.0315, "friction_mu": 0.12,
-                              "stylus_tip_m": [0.005, 0.0, -0.06]},
-                    "server": ["--delay-ms", "10", "--drop", "0.03"]},
-}  # fmt: skip
-"""The hidden drones: overrides of the server's configuration (``x0.90``: scale the default)."""
-
-
-def hidden_toml(drone: dict) -> str:
-    """The server's TOML for a drone of :data:`DRONES`."""
-    from magnasketch.config import load_config
-
-    base = load_config()
-    lines = []
-    for section in ("sim", "model"):
-        if section not in drone:
-            continue
-        lines.append(f"[{section}]")
-        for key, v in drone[section].items():
-            if isinstance(v, str) and v.startswith("x"):
-                cur = getattr(getattr(base, section), key)
-                v = (
-                    [float(v[1:]) * c for c in cur]
-                    if isinstance(cur, tuple)
-                    else float(v[1:]) * cur
-                )
-            lines.append(f"{key} = {json.dumps(v)}")
-    return "\n".join(lines) + "\n"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from refine_drones import DEFAULT, DRONES, hidden_config, hidden_toml  # noqa: E402
 
 
 def _free_port() -> int:
@@ -102,75 +58,36 @@ def _cli(*args: str, **kw) -> subprocess.CompletedProcess[str]:  # noqa: ANN003
                           text=True, **kw)  # fmt: skip
 
 
-def draw_once(spec: str, out: Path) -> Path:
-    """``magnasketch draw spec -o out`` (reused when unchanged)."""
+def draw_once(spec: str, out: Path, config: Path | None = None) -> Path:
+    """``magnasketch draw spec -o out [-c config]`` (its stages are reused when unchanged)."""
     t = time.monotonic()
-    res = _cli("draw", spec, "-o", str(out))
+    res = _cli("draw", spec, "-o", str(out), *(["-c", str(config)] if config else []))
     if res.returncode != 0:
-        sys.exit(f"draw {spec} failed:\n{res.stderr}")
-    print(f"# draw {spec}: {time.monotonic() - t:.0f} s", flush=True)
+        sys.exit(f"draw {spec} {config or ''} failed:\n{res.stderr}")
+    print(f"# draw {spec} {config or ''}: {time.monotonic() - t:.0f} s", flush=True)
     return out
 
 
-def refine_on(drawn: Path, name: str, drone: dict, work: Path, flights: int,
-              learn: str = "structured", evals: int = 0) -> dict:  # fmt: skip
-    """Start a server with ``drone`` hidden in it, refine a copy of ``drawn`` on it; the row."""
+def _copy_drawn(drawn: Path, folder: Path) -> Path:
+    if folder.exists():
+        shutil.rmtree(folder)
+    shutil.copytree(drawn, folder, ignore=shutil.ignore_patterns("refine", "*.before-refine.csv"))
+    return folder
+
+
+def _start_xy(folder: Path) -> tuple[float, float]:
+    from magnasketch.trajectory import read_trajectory
+
+    sp = read_trajectory(folder / "setpoints.csv")
+    return float(sp.pos[0, 0]), float(sp.pos[0, 1])
+
+
+def _kept_and_skipped(folder: Path, summary: list[dict]) -> tuple[int, list[int]]:
     import numpy as np
 
     from magnasketch.trajectory import read_trajectory
 
-    work.mkdir(parents=True, exist_ok=True)
-    folder = work / "draw"
-    if folder.exists():
-        shutil.rmtree(folder)
-    shutil.copytree(drawn, folder, ignore=shutil.ignore_patterns("refine", "*.before-refine.csv"))
-    (work / "hidden.toml").write_text(hidden_toml(drone))
-    server_dir = work / "server"
-    if server_dir.exists():
-        shutil.rmtree(server_dir)
-    sp = read_trajectory(folder / "setpoints.csv")
-    start = f"{sp.pos[0, 0]:.4f},{sp.pos[0, 1]:.4f}"
-    port = _free_port()
-    srv = subprocess.Popen(
-        [sys.executable, "-m", "magnasketch", "sim-server", "--port", str(port), "-c",
-         str(work / "hidden.toml"), "-o", str(server_dir), "--strokes", str(folder / "strokes.svg"),
-         "--start", start, *drone.get("server", [])],
-        stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    try:
-        assert srv.stderr is not None
-        seen = [srv.stderr.readline() for _ in range(1)]
-        while "listening" not in seen[-1] and seen[-1] and len(seen) < 20:
-            seen.append(srv.stderr.readline())
-        if "listening" not in seen[-1]:
-            raise RuntimeError(f"sim-server did not start: {''.join(seen)}")
-        t = time.monotonic()
-        res = _cli("refine", str(folder), "--uri", f"udp://127.0.0.1:{port}", "--flights",
-                   str(flights), "--yes", "--learn", learn)  # fmt: skip
-        took = time.monotonic() - t
-        n_refine = len(list(server_dir.glob("flight_*")))
-        for k in range(evals):  # draw's setpoints and the kept ones, alternately
-            for tag in ("before", "kept"):
-                f = folder / ("setpoints.before-refine.csv" if tag == "before" else "setpoints.csv")
-                if not f.is_file():
-                    f = folder / "setpoints.csv"
-                _cli("fly", str(f), "--uri", f"udp://127.0.0.1:{port}", "-o",
-                     str(work / f"eval_{tag}_{k}"), "--strokes", str(folder / "strokes.svg"))  # fmt: skip
-    finally:
-        srv.terminate()
-        srv.wait(timeout=30)
-    (work / "refine.stdout.txt").write_text(res.stdout + res.stderr)
-    summary = list(csv.DictReader((folder / "refine" / "summary.csv").open())) if (
-        folder / "refine" / "summary.csv").is_file() else []  # fmt: skip
-    truth = []
-    for f in sorted(server_dir.glob("flight_*")):
-        try:
-            truth.append(json.loads((f / "metrics.json").read_text()))
-        except (OSError, ValueError):
-            truth.append({})
-    truth, ev = truth[:n_refine], truth[n_refine:]
-    evals_of = {"before": ev[0::2], "kept": ev[1::2]}
-    kept = None
+    kept = 1
     if (folder / "setpoints.before-refine.csv").is_file():
         best = read_trajectory(folder / "setpoints.csv").command
         for r in summary:
@@ -180,62 +97,171 @@ def refine_on(drawn: Path, name: str, drone: dict, work: Path, flights: int,
     skipped = []
     for r in summary:
         fj = folder / "refine" / f"flight_{r['flight']}" / "flight.json"
-        skipped.append(
-            json.loads(fj.read_text()).get("skipped_setpoints", 0) if fj.is_file() else -1
-        )
-    return {"drone": name, "summary": summary, "truth": truth, "kept": kept or 1, "took_s": took,
-            "skipped": skipped, "rc": res.returncode, "evals": evals_of}  # fmt: skip
+        skipped.append(json.loads(fj.read_text()).get("skipped_setpoints", 0) if fj.is_file() else -1)
+    return kept, skipped
+
+
+def _summary(folder: Path) -> list[dict]:
+    f = folder / "refine" / "summary.csv"
+    return list(csv.DictReader(f.open())) if f.is_file() else []
+
+
+def _truths(server_dir: Path) -> list[dict]:
+    out = []
+    for f in sorted(server_dir.glob("flight_*")):
+        try:
+            out.append(json.loads((f / "metrics.json").read_text()))
+        except (OSError, ValueError):
+            out.append({})
+    return out
+
+
+class Server:
+    """A ``magnasketch sim-server`` with a hidden drone, for one drawing and drone."""
+
+    def __init__(self, work: Path, drone: dict, strokes: Path, start: tuple[float, float]) -> None:
+        (work / "hidden.toml").write_text(hidden_toml(drone))
+        self.dir = work / "server"
+        if self.dir.exists():
+            shutil.rmtree(self.dir)
+        self.port = _free_port()
+        self.uri = f"udp://127.0.0.1:{self.port}"
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "magnasketch", "sim-server", "--port", str(self.port), "-c",
+             str(work / "hidden.toml"), "-o", str(self.dir), "--strokes", str(strokes),
+             "--start", f"{start[0]:.4f},{start[1]:.4f}", *drone.get("server", [])],
+            stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        assert self.proc.stderr is not None
+        seen = [self.proc.stderr.readline()]
+        while "listening" not in seen[-1] and seen[-1] and len(seen) < 20:
+            seen.append(self.proc.stderr.readline())
+        if "listening" not in seen[-1]:
+            self.close()
+            raise RuntimeError(f"sim-server did not start: {''.join(seen)}")
+
+    def flights(self) -> int:
+        return len(list(self.dir.glob("flight_*")))
+
+    def close(self) -> None:
+        self.proc.terminate()
+        self.proc.wait(timeout=30)
+
+
+def identify_udp(server: Server, toml: Path, mass_kg: float | None) -> str:
+    """``magnasketch identify`` on the server's drone, unless ``toml`` exists; its output."""
+    if toml.is_file():
+        return f"(reused {toml})"
+    toml.parent.mkdir(parents=True, exist_ok=True)
+    res = _cli("identify", "--uri", server.uri, "-o", str(toml), "--yes",
+               *(["--mass-kg", f"{mass_kg:.6f}"] if mass_kg else []))  # fmt: skip
+    (toml.parent / "identify.stdout.txt").write_text(res.stdout + res.stderr)
+    if res.returncode != 0:
+        raise RuntimeError(f"identify failed: {res.stderr.strip().splitlines()[-1:]}")
+    return res.stdout
+
+
+def run_udp(spec: str, nominal: Path, name: str, drone: dict, work: Path, a: argparse.Namespace
+            ) -> dict:  # fmt: skip
+    """Steps 1-4 of the module doc over UDP; the row."""
+    work.mkdir(parents=True, exist_ok=True)
+    start = _start_xy(nominal)
+    server = Server(work, drone, nominal / "strokes.svg", start)
+    toml = a.out / "drones" / name.replace(" ", "_") / "drone.toml"
+    try:
+        _cli("fly", str(nominal / "setpoints.csv"), "--uri", server.uri, "-o",
+             str(work / "nominal_flight"), "--strokes", str(nominal / "strokes.svg"))  # fmt: skip
+        n_before = server.flights()
+        drawn, cfg_args = nominal, []
+        if a.identify:
+            mass = None if a.unweighed else hidden_config(drone, name).model.mass_kg
+            identify_udp(server, toml, mass)
+            drawn, cfg_args = draw_once(spec, work / "drawn-identified", toml), ["-c", str(toml)]
+        folder = _copy_drawn(drawn, work / "draw")
+        n_before = server.flights()
+        t = time.monotonic()
+        res = _cli("refine", str(folder), "--uri", server.uri, "--flights", str(a.flights),
+                   "--yes", "--learn", a.learn, *cfg_args)  # fmt: skip
+        took = time.monotonic() - t
+        n_refine = server.flights() - n_before
+        for k in range(a.evals):
+            for tag in ("before", "kept"):
+                f = folder / ("setpoints.before-refine.csv" if tag == "before" else "setpoints.csv")
+                f = f if f.is_file() else folder / "setpoints.csv"
+                _cli("fly", str(f), "--uri", server.uri, "-o", str(work / f"eval_{tag}_{k}"),
+                     "--strokes", str(folder / "strokes.svg"), *cfg_args)  # fmt: skip
+    finally:
+        server.close()
+    (work / "refine.stdout.txt").write_text(res.stdout + res.stderr)
+    truth = _truths(server.dir)
+    summary = _summary(folder)
+    kept, skipped = _kept_and_skipped(folder, summary)
+    ev = truth[n_before + n_refine:]
+    return {"drone": name, "summary": summary, "nominal": truth[0] if truth else {},
+            "truth": truth[n_before:n_before + n_refine], "kept": kept, "took_s": took,
+            "skipped": skipped, "rc": res.returncode,
+            "evals": {"before": ev[0::2], "kept": ev[1::2]}}  # fmt: skip
 
 
 LEARN_Z = [True]
 
 
-def refine_in_process(drawn: Path, name: str, drone: dict, work: Path, flights: int,
-                      learn: str = "structured", evals: int = 0) -> dict:  # fmt: skip
-    """As :func:`refine_on`, the hidden drone flown in simulated time by the in-process backend."""
-    import tomllib
-
+def identify_in_process(hidden, toml: Path, mass_kg: float | None, start: tuple[float, float]  # noqa: ANN001
+                        ) -> None:  # fmt: skip
+    """identify on the hidden drone flown in simulated time, unless ``toml`` exists."""
+    if toml.is_file():
+        return
     from magnasketch.board import BoardPose
-    from magnasketch.config import load_config, override
+    from magnasketch.config import load_config
     from magnasketch.flight.run import make_backend
+    from magnasketch.identify.run import identify
+
+    toml.parent.mkdir(parents=True, exist_ok=True)
+    b = make_backend("sim://", hidden, BoardPose(), seed=7, start_xy=start)
+    identify(b, load_config(), toml, toml.parent / "identify", mass_kg=mass_kg, echo=lambda s: None)
+
+
+def run_in_process(spec: str, nominal: Path, name: str, drone: dict, work: Path,
+                   a: argparse.Namespace) -> dict:  # fmt: skip
+    """Steps 1-4 of the module doc with the hidden drone flown in simulated time; the row."""
+    from magnasketch.board import BoardPose
+    from magnasketch.config import load_config
+    from magnasketch.flight.run import fly, make_backend
     from magnasketch.refine import LearningSettings, read_draw_output, refine
 
     work.mkdir(parents=True, exist_ok=True)
-    folder = work / "draw"
-    if folder.exists():
-        shutil.rmtree(folder)
-    shutil.copytree(drawn, folder, ignore=shutil.ignore_patterns("refine", "*.before-refine.csv"))
-    nominal = load_config()
-    hidden = override(nominal, tomllib.loads(hidden_toml(drone)), name)
-    srv = drone.get("server", [])
-    extra = {}
-    if "--delay-ms" in srv:
-        extra["radio_latency_s"] = float(srv[srv.index("--delay-ms") + 1]) / 1000
-    if "--drop" in srv:
-        extra["radio_loss"] = float(srv[srv.index("--drop") + 1])
-    if extra:
-        hidden = override(hidden, {"sim": extra}, name)
+    hidden = hidden_config(drone, name)
+    start = _start_xy(nominal)
+
+    def backend(seed: int):  # noqa: ANN202
+        return make_backend("sim://", hidden, BoardPose(), seed=seed, start_xy=start)
+
+    d0 = read_draw_output(nominal)
+    fly(d0.setpoints, backend(1), hidden, work / "nominal_flight", strokes=d0.strokes)
+    nominal_truth = json.loads((work / "nominal_flight" / "metrics.json").read_text())
+    drawn, cfg = nominal, load_config()
+    if a.identify:
+        toml = a.out / "drones" / name.replace(" ", "_") / "drone.toml"
+        identify_in_process(hidden, toml, None if a.unweighed else hidden.model.mass_kg, start)
+        drawn, cfg = draw_once(spec, work / "drawn-identified", toml), load_config(None, toml)
+    folder = _copy_drawn(drawn, work / "draw")
     d = read_draw_output(folder)
-    start = (float(d.setpoints.pos[0, 0]), float(d.setpoints.pos[0, 1]))
     t = time.monotonic()
-    res = refine(d, nominal, BoardPose(), lambda k: make_backend("sim://", hidden, BoardPose(),
-                 seed=k, start_xy=start), flights=flights, say=lambda s: None,
-                 settings=LearningSettings(mode=learn, learn_z=LEARN_Z[0]))  # fmt: skip
+    res = refine(d, cfg, BoardPose(), backend, flights=a.flights, say=lambda s: None,
+                 settings=LearningSettings(mode=a.learn, learn_z=LEARN_Z[0]))  # fmt: skip
     took = time.monotonic() - t
-    summary = list(csv.DictReader((folder / "refine" / "summary.csv").open()))
+    summary = _summary(folder)
     truth = [json.loads((folder / "refine" / f"flight_{r.flight}" / "metrics.json").read_text())
              for r in res.records]  # fmt: skip
-    from magnasketch.flight.run import fly
-
     evals_of: dict[str, list] = {"before": [], "kept": []}
     for tag, tr in (("before", d.setpoints), ("kept", res.best or d.setpoints)):
-        for k in range(evals):  # the same seeds for both
+        for k in range(a.evals):  # the same seeds for both
             out = work / f"eval_{tag}_{k}"
-            b = make_backend("sim://", hidden, BoardPose(), seed=100 + k, start_xy=start)
-            fly(tr, b, hidden, out, strokes=d.strokes)
+            fly(tr, backend(100 + k), hidden, out, strokes=d.strokes)
             evals_of[tag].append(json.loads((out / "metrics.json").read_text()))
-    return {"drone": name, "summary": summary, "truth": truth, "kept": res.best_flight or 1,
-            "took_s": took, "skipped": [0] * len(summary), "rc": 0, "evals": evals_of}  # fmt: skip
+    return {"drone": name, "summary": summary, "nominal": nominal_truth, "truth": truth,
+            "kept": res.best_flight or 1, "took_s": took, "skipped": [0] * len(summary), "rc": 0,
+            "evals": evals_of}  # fmt: skip
 
 
 def _ink(m: dict) -> str:
@@ -272,20 +298,34 @@ def eval_table(drawing: str, rows: list[dict]) -> list[str]:
     return out
 
 
-def table(drawing: str, rows: list[dict]) -> list[str]:
-    """Markdown-ish table lines for one drawing."""
+def meets(m: dict, final: bool) -> bool:
+    """The issue's targets: after identify and refine (``final``), or after identify alone."""
+    if not m or "aligned_spatial_error_mean_m" not in m:
+        return False
+    mean, p95 = m["aligned_spatial_error_mean_m"] * 1e3, m["aligned_spatial_error_p95_m"] * 1e3
+    cov = m["aligned_coverage"] * 100
+    ink = m.get("ink_length_m") or math.nan
+    stray = 100 * (m.get("aligned_stray_ink_m") or 0.0) / ink
+    if final:
+        return mean <= 1.0 and p95 <= 3.0 and cov >= 98.0 and stray <= 1.0
+    return p95 <= 5.0 and cov >= 95.0
+
+
+def table(drawing: str, rows: list[dict], identified: bool) -> list[str]:
+    """Markdown table lines for one drawing: mean / p95 mm, coverage %, stray ink % per column."""
+    first = "identify alone" if identified else "refine flight 1"
     out = [f"## {drawing}", "",
-           "| drone | no refine: mean / p95 mm, cov %, stray % | last flight: mean / p95 mm, cov %, "
-           "stray % | est. tip error per flight (mm) | kept | status | skip |",
-           "|---|---|---|---|---|---|---|"]  # fmt: skip
+           f"| drone | nominal learning | {first} | {'identify + ' if identified else ''}refine, "
+           "last flight | targets met | est. tip error per flight (mm) | kept | status | skip |",
+           "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         s, tr = r["summary"], r["truth"]
-        first = _ink(tr[0] if tr else {})
-        last = _ink(tr[-1] if len(tr) > 1 else {})
+        f1, last = (tr[0] if tr else {}), (tr[-1] if tr else {})
+        ok = ("yes" if meets(f1, False) else "no") + " / " + ("yes" if meets(last, True) else "no")
         est = " -> ".join(x["tip_error_mean_mm"] or "-" for x in s)
         status = ",".join("ok" if x["status"] == "landed" else x["status"] for x in s)
-        out.append(f"| {r['drone']} | {first} | {last} | {est} | {r['kept']} | {status} | "
-                   f"{','.join(map(str, r['skipped']))} |")  # fmt: skip
+        out.append(f"| {r['drone']} | {_ink(r.get('nominal', {}))} | {_ink(f1)} | {_ink(last)} | "
+                   f"{ok} | {est} | {r['kept']} | {status} | {','.join(map(str, r['skipped']))} |")  # fmt: skip
     return out
 
 
@@ -294,22 +334,19 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--drawings", default="text:hi,example:cat,shape:figure8")
-    ap.add_argument("--drones", default="all", help="comma-separated names (see --list), or all")
+    ap.add_argument("--drones", default="default", help="comma-separated names (see --list), "
+                    "default or all")  # fmt: skip
     ap.add_argument("--flights", type=int, default=3)
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "bench-refine")
     ap.add_argument("--list", action="store_true", help="list the drones and exit")
     ap.add_argument("--learn", default="structured", help="refine --learn: structured or free")
-    ap.add_argument(
-        "--evals",
-        type=int,
-        default=0,
-        help="then fly draw's and the kept setpoints this many times each (same seeds)",
-    )
-    ap.add_argument(
-        "--in-process",
-        action="store_true",
-        help="fly the hidden drones in simulated time in this process (no UDP)",
-    )
+    ap.add_argument("--evals", type=int, default=0,
+                    help="then fly the first and the kept setpoints this many times each")  # fmt: skip
+    ap.add_argument("--in-process", action="store_true",
+                    help="fly the hidden drones in simulated time in this process (no UDP)")  # fmt: skip
+    ap.add_argument("--no-identify", dest="identify", action="store_false",
+                    help="refine draw's nominal setpoints with the nominal configuration")  # fmt: skip
+    ap.add_argument("--unweighed", action="store_true", help="identify without --mass-kg")
     ap.add_argument("--no-learn-z", action="store_true", help="in-process: leave the height alone")
     a = ap.parse_args()
     LEARN_Z[0] = not a.no_learn_z
@@ -317,22 +354,22 @@ def main() -> None:
         for k, v in DRONES.items():
             print(f"{k}: {json.dumps(v)}")
         return
-    names = list(DRONES) if a.drones == "all" else [n.strip() for n in a.drones.split(",")]
+    names = {"all": list(DRONES), "default": DEFAULT.split(",")}.get(
+        a.drones, [n.strip() for n in a.drones.split(",")])  # fmt: skip
     unknown = [n for n in names if n not in DRONES]
     if unknown:
         sys.exit(f"unknown drones {unknown}: see --list")
     lines: list[str] = []
     for spec in a.drawings.split(","):
         tag = spec.replace(":", "_").replace("/", "_")
-        drawn = draw_once(spec, a.out / tag / "drawn")
+        nominal = draw_once(spec, a.out / tag / "drawn")
         rows = []
         for name in names:
-            how = refine_in_process if a.in_process else refine_on
-            r = how(drawn, name, DRONES[name], a.out / tag / name.replace(" ", "_"), a.flights,
-                    a.learn, a.evals)  # fmt: skip
+            how = run_in_process if a.in_process else run_udp
+            r = how(spec, nominal, name, DRONES[name], a.out / tag / name.replace(" ", "_"), a)
             rows.append(r)
             print(f"# {spec} / {name}: {r['took_s']:.0f} s, rc {r['rc']}", flush=True)
-        block = table(spec, rows) + [""] + eval_table(spec, rows)
+        block = table(spec, rows, a.identify) + [""] + eval_table(spec, rows)
         print("\n".join(block), flush=True)
         lines += [*block, ""]
         (a.out / "table.md").write_text("\n".join(lines) + "\n")

@@ -55,6 +55,9 @@ def test_the_toml_holds_the_drone_and_the_board(combined) -> None:  # noqa: ANN0
     assert cfg.sim.estimate_delay_s == pytest.approx(est["estimate_delay_s"].value, abs=1e-4)
     assert cfg.model.friction_mu == pytest.approx(est["friction_mu"].value, rel=1e-6)
     assert cfg.model.arm_k_vertical_Npm == pytest.approx(est["arm_k_vertical_Npm"].value, rel=1e-6)
+    # weaker propellers: the Mellinger is told more PWM per newton, the PID a higher base
+    assert cfg.flight.mellinger_mass_thrust == pytest.approx(132000 / 0.92, rel=0.03)
+    assert cfg.flight.thrust_base_pwm > cfg.sim.thrust_base_pwm
     report = json.loads((out.parent / "drone-identify" / "identify.json").read_text())
     assert set(report["estimates"]) >= {"thrust_scale", "friction_mu", "estimate_delay_s"}
     assert all(math.isfinite(v["se"]) for v in report["estimates"].values())

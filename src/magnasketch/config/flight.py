@@ -140,6 +140,12 @@ class FlightConfig:
         "ctrlMel.mass written before a Mellinger flight (0 = the model's total mass, airframe + "
         "stylus; the firmware's default is a bare Crazyflie's)",
     )
+    mellinger_mass_thrust: float = fld(
+        0.0,
+        "PWM/N",
+        "ctrlMel.massThrust (newtons to PWM) written before a Mellinger flight and restored after "
+        "it (0 = leave the drone's); identify sets it from the thrust it measured",
+    )
     mellinger_xy_gains: tuple[float, ...] = fld(
         (),
         "N/m, N s/m, N/(m s), m s",

@@ -106,6 +106,8 @@ class ParamPlan:
             mass = flight_cfg.mellinger_mass_kg
             mass = mass if mass > 0 else cfg.model.mass_kg
             writes["ctrlMel.mass"] = float(mass)
+            if flight_cfg.mellinger_mass_thrust > 0:
+                writes["ctrlMel.massThrust"] = float(flight_cfg.mellinger_mass_thrust)
             for names, gains in ((MEL_XY_GAINS, flight_cfg.mellinger_xy_gains if tuned else ()),
                                  (MEL_ATT_GAINS, flight_cfg.mellinger_att_gains if tuned else ())):  # fmt: skip
                 writes.update({f"ctrlMel.{n}": float(g) for n, g in zip(names, gains, strict=False)})

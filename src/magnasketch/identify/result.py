@@ -11,7 +11,10 @@ Keys written (sections of :mod:`magnasketch.config`):
 - ``model.airframe_mass_kg``: only with a weighed mass (``--mass-kg``), less the stylus payload;
 - ``sim.motor_tau_s``, ``sim.estimate_delay_s``;
 - ``model.arm_k_vertical_Npm``, ``model.magnet_pull_N``, ``model.friction_mu``;
-- ``sim.thrust_base_pwm`` and the ``sim`` gains the drone's parameters differ in (read, not fitted).
+- ``sim.thrust_base_pwm`` and the ``sim`` gains the drone's parameters differ in (read, not fitted);
+- ``flight.mellinger_mass_thrust`` and ``flight.thrust_base_pwm``: the controllers' thrust
+  feed-forward corrected for the thrust scale (:mod:`magnasketch.identify.feedforward`), written
+  to the drone before each flight so it hovers and presses as the model does.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from typing import Any
 
 from magnasketch.config import Config
 from magnasketch.identify.contact import ContactFit
+from magnasketch.identify.feedforward import feed_forward_keys
 from magnasketch.identify.fit import SIM_LOOP_DELAY_S, MotorFit
 from magnasketch.identify.loop import AxisLoop
 from magnasketch.identify.stats import Estimate
@@ -72,7 +76,7 @@ class Identification:
                                          list[str]]:  # fmt: skip
         """({section: {key: value}} to write, a note per key, lines for what is not written)."""
         est = self.estimates()
-        out: dict[str, dict[str, Any]] = {"model": {}, "sim": {}}
+        out: dict[str, dict[str, Any]] = {"model": {}, "sim": {}, "flight": {}}
         notes: dict[tuple[str, str], str] = {}
         kept: list[str] = []
 
@@ -92,6 +96,9 @@ class Identification:
                     poly = [float(c) * e.value for c in cfg.sim.motor_thrust_poly_N]
                     put("sim", "motor_thrust_poly_N", poly, f"thrust scale {fitted} x the "
                         f"configured curve {list(cfg.sim.motor_thrust_poly_N)}")  # fmt: skip
+                    ff = feed_forward_keys(e.value, cfg, self.mass_kg, self.drone_params)
+                    for key, (value, note) in ff.items():
+                        put("flight", key, value, note)
                 else:
                     put("model", "kt_N", cfg.model.kt_N * e.value, f"thrust scale {fitted}")
             elif name in ("motor_tau_s", "estimate_delay_s"):

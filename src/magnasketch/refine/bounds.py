@@ -1,7 +1,8 @@
 """Where refine's setpoints may go: inside the flight volume and over the board, always.
 
 Per setpoint (board frame, m, unless named world):
-- over the board: |x| <= ``board.width_m`` / 2, |y| <= ``board.height_m`` / 2;
+- over the board: |x| <= ``board.width_m`` / 2, |y| <= ``board.height_m`` / 2 (or, for a sample
+  draw itself put beyond the edge, no further out than draw put it);
 - inside ``flight.volume_min_m`` .. ``volume_max_m`` (world frame, through the board pose);
 - not lower than the deeper of the planner's preload (``-planning.preload_m``) and where
   ``draw`` put that setpoint (draw's own learning already presses some below the preload) where
@@ -39,7 +40,10 @@ class SetpointBounds:
         down = traj.pos[:, 2] <= 0.0 if inking is None else np.asarray(inking, bool)
         self.traj, self.board = traj, board
         self.start = np.array(traj.command, float)
-        self.half = np.array([cfg.board.width_m / 2, cfg.board.height_m / 2])
+        # draw's own setpoints are what refine starts from: one its learning put a fraction of a
+        # millimetre past the edge widens the board there, for that sample only
+        half = np.array([cfg.board.width_m / 2, cfg.board.height_m / 2])
+        self.half = np.maximum(half, np.abs(self.start[:, 0:2]))
         self.vmin = np.asarray(cfg.flight.volume_min_m, float)
         self.vmax = np.asarray(cfg.flight.volume_max_m, float)
         self.z_floor = np.where(
