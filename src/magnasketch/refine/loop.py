@@ -26,6 +26,7 @@ from magnasketch.flight.backend import Backend
 from magnasketch.flight.safety import TrackingBound
 from magnasketch.flightlog import read_flight_log
 from magnasketch.refine.bounds import SetpointBounds
+from magnasketch.refine.contact import check_contact
 from magnasketch.refine.folder import DrawOutput, clear_refine_dir, with_command, write_back
 from magnasketch.refine.learn import LearningSettings, correction
 from magnasketch.refine.measure import Tracking, sample_flight, tip_body_m, tracking
@@ -103,6 +104,8 @@ def refine(
             rec.metrics = add_to_metrics(draw.refine_dir / f"flight_{k}", rec)
             _summary(draw, out, best)
             say(_flight_line(rec))
+            if rec.contact is not None:
+                say(f"  {rec.contact.line()}")
             if rec.status in ("interrupted", "link_lost"):
                 out.stopped = f"stopped after flight {k}: {rec.reason or rec.status}"
                 break
@@ -176,6 +179,7 @@ def _measure_into(rec: FlightRecord, folder: Path, flown: Trajectory, draw: Draw
         return None
     sampled = sample_flight(log, len(flown), flown.dt, cfg.flight.hold_s, tip_body_m(cfg))
     track = tracking(sampled, flown, draw.reference, model.tip_offset_m)
+    rec.contact = check_contact(sampled.tip, sampled.observed, track.inking, flown.dt)
     rec.tip_error_mean_m, rec.tip_error_p95_m, rec.observed = (
         track.mean_m,
         track.p95_m,

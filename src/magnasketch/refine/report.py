@@ -12,14 +12,16 @@ from typing import Any
 
 from magnasketch.fileio import atomic_write_text
 from magnasketch.flight.run import json_default
+from magnasketch.refine.contact import ContactCheck
 
 SUMMARY_COLUMNS = [
     "flight", "status", "aborted", "learned", "tip_error_mean_mm", "tip_error_p95_mm",
-    "observed", "log_ink_aligned_mean_mm", "log_ink_coverage", "reason",
+    "observed", "log_ink_aligned_mean_mm", "log_ink_coverage", "contact", "reason",
 ]  # fmt: skip
 """summary.csv: the estimate-based tip error (what the learning sees and minimises), whether the
 flight was learned from (it became the best so far), whether it landed early; ``log_ink_*`` are
-the flight's metrics.json (the true ink on a simulator, the estimate on a real drone)."""
+the flight's metrics.json (the true ink on a simulator, the estimate on a real drone);
+``contact``: the stylus contact check's line (:mod:`magnasketch.refine.contact`)."""
 
 
 @dataclass
@@ -36,6 +38,8 @@ class FlightRecord:
     observed: float = 0.0
     """Share of the ink samples the log covered."""
     metrics: dict[str, Any] | None = None
+    contact: ContactCheck | None = None
+    """Did the stylus touch and lift where planned (None without a log)."""
 
     def row(self) -> list[str]:
         """The summary.csv row."""
@@ -51,7 +55,8 @@ class FlightRecord:
             str(self.flight), self.status, str(int(self.aborted)), str(int(self.learned)),
             mm(self.tip_error_mean_m), mm(self.tip_error_p95_m), f"{self.observed:.3f}",
             mm(m.get("aligned_spatial_error_mean_m")),
-            f"{cov:.4f}" if isinstance(cov, int | float) else "", self.reason,
+            f"{cov:.4f}" if isinstance(cov, int | float) else "",
+            self.contact.line() if self.contact else "", self.reason,
         ]  # fmt: skip
 
 
@@ -98,6 +103,7 @@ def add_to_metrics(folder: Path, record: FlightRecord) -> dict[str, Any] | None:
         "refine_observed_ink_samples": record.observed,
         "refine_learned": record.learned,
         "refine_aborted": record.aborted,
+        **(record.contact.metrics() if record.contact else {}),
     })  # fmt: skip
     atomic_write_text(f, json.dumps(m, indent=2, default=json_default) + "\n")
     return m
