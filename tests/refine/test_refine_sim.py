@@ -47,11 +47,14 @@ def test_refine_learns_on_a_drone_weaker_and_slower_than_the_model(folder: Path,
     for r in res.records:
         f = folder / "refine" / f"flight_{r.flight}"
         assert {"log.csv", "metrics.json", "setpoints.csv"} <= {p.name for p in f.iterdir()}
-        assert "refine_estimated_tip_error_mean_m" in json.loads((f / "metrics.json").read_text())
+        m = json.loads((f / "metrics.json").read_text())
+        assert "refine_estimated_tip_error_mean_m" in m
+        assert m["contact_strokes"] == 1 and m["contact_observed_share"] > 0.9  # the contact check
     rows = list(csv.DictReader((folder / "refine" / "summary.csv").open()))
     assert [int(r["flight"]) for r in rows] == [1, 2, 3]
     assert float(rows[2]["tip_error_mean_mm"]) < float(rows[0]["tip_error_mean_mm"])
     assert rows[0]["learned"] == "1" and rows[0]["aborted"] == "0"
+    assert all(r["contact"].startswith("stylus contact") for r in rows)
     assert res.written and res.best_flight == 3
     assert (folder / "setpoints.before-refine.csv").read_text() == before
     best = read_trajectory(folder / "setpoints.csv")

@@ -107,6 +107,12 @@ def fly_cmd(
         raise typer.Exit(130) from None
     if result.pacing:
         typer.echo(result.pacing.line())
+    if (trajectory.parent / "reference.csv").is_file():  # a draw output: was the contact planned?
+        from magnasketch.refine.contact import check_flight
+
+        contact = check_flight(out, traj, trajectory.parent / "reference.csv", cfg)
+        if contact is not None:
+            typer.echo(contact.line())
     if result.skipped_setpoints:
         typer.echo(f"{result.skipped_setpoints} setpoints skipped (the sender fell behind)")
     if result.log_packets_dropped:

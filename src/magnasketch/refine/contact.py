@@ -1,28 +1,41 @@
 """Did the stylus touch and lift where planned? Read from the estimate a real drone reports.
 
-Per trajectory sample (board frame, m): the stylus is taken as on the board where the estimated
-rigid tip (:func:`magnasketch.refine.measure.estimated_tip`: estimate + attitude, the arm not
-compressed) is at or below ``touch_z_m`` (1.5 mm above the surface: between strokes the planner
-lifts it by ``planning.lift_height_m``, 20 mm by default, and pressing puts it below 0). The
-planned contact is the reference's ink samples. Per planned stroke:
+Per trajectory sample (board frame, m): the height is the estimated body's, in the convention of
+the trajectory (0 where the stylus at rest just touches the board). The stylus counts as on the
+board where that height is at or below ``touch_z_m``: by default the height at which the magnet
+lets go, ``model.magnet_pull_N / model.arm_k_vertical_Npm`` (what ``identify`` measured; 1.5 mm
+for the defaults), plus 1 mm for the estimate's noise. Between strokes the planner lifts it by
+``planning.lift_height_m`` (20 mm by default). The planned contact is the reference's ink
+samples. Per planned stroke:
 
 - touched late: the first contact came more than ``tolerance_s`` after the stroke began;
 - lifted late: contact lasted more than ``tolerance_s`` past the stroke's end;
 - missed: under half the stroke's observed samples were in contact (the stylus skipped);
 
 and anywhere else, contact more than ``tolerance_s`` from every stroke is unplanned: the stylus
-dragged on the board between strokes, its length summed along the estimated tip. Samples the log
-does not cover count as neither.
+dragged on the board between strokes, its length summed along the estimated tip (x, y). Samples
+the log does not cover count as neither.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-TOUCH_Z_M = 0.0015
+from magnasketch.config import Config
+from magnasketch.trajectory import Trajectory
+
 TOLERANCE_S = 0.15
+NOISE_MARGIN_M = 0.001
+
+
+def touch_height_m(cfg: Config) -> float:
+    """The height (m, trajectory convention) up to which the stylus counts as on the board."""
+    m = cfg.model
+    hold = m.magnet_pull_N / m.arm_k_vertical_Npm if m.arm_k_vertical_Npm > 0 else 0.0
+    return float(min(hold, 0.01) + NOISE_MARGIN_M)
 
 
 @dataclass
@@ -96,12 +109,13 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True))
 
 
-def check_contact(tip_m: np.ndarray, observed: np.ndarray, inking: np.ndarray, dt_s: float,
-                  touch_z_m: float = TOUCH_Z_M, tolerance_s: float = TOLERANCE_S
-                  ) -> ContactCheck:  # fmt: skip
-    """The check (module doc) of estimated tips ``tip_m`` (N, 3) at the trajectory's samples,
-    ``observed`` (N,) where the log covers them, against the planned contact ``inking`` (N,)."""
-    tip = np.asarray(tip_m, float)
+def check_contact(tip_xy_m: np.ndarray, z_m: np.ndarray, observed: np.ndarray,
+                  inking: np.ndarray, dt_s: float, touch_z_m: float = 0.0025,
+                  tolerance_s: float = TOLERANCE_S) -> ContactCheck:  # fmt: skip
+    """The check (module doc) at the trajectory's samples: estimated tips ``tip_xy_m`` (N, 2),
+    heights ``z_m`` (N,), ``observed`` (N,) where the log covers them, against the planned
+    contact ``inking`` (N,)."""
+    tip = np.column_stack([np.asarray(tip_xy_m, float)[:, 0:2], np.asarray(z_m, float)])
     obs = np.asarray(observed, bool) & np.all(np.isfinite(tip), axis=1)
     inking = np.asarray(inking, bool)
     strokes = _runs(inking)
@@ -134,4 +148,39 @@ def check_contact(tip_m: np.ndarray, observed: np.ndarray, inking: np.ndarray, d
         steps = np.linalg.norm(np.diff(tip[:, 0:2], axis=0), axis=1)
         both = stray[1:] & stray[:-1]
         out.unplanned_m = float(np.nansum(steps[both]))
+    return out
+
+
+def check_flight(run_dir: Path, traj: Trajectory, reference: Path, cfg: Config
+                 ) -> ContactCheck | None:  # fmt: skip
+    """The check of the flight logged in ``run_dir``/log.csv, flying ``traj`` for the reference
+    in ``reference`` (a draw output's reference.csv), added to ``run_dir``/metrics.json; None
+    when there is no log or the reference does not belong to ``traj``."""
+    import json
+
+    from magnasketch.compensation import ink_weight
+    from magnasketch.fileio import atomic_write_text
+    from magnasketch.flight.run import json_default
+    from magnasketch.flightlog import read_flight_log
+    from magnasketch.reference import read_reference
+    from magnasketch.refine.measure import sample_flight, tip_body_m
+
+    try:
+        log = read_flight_log(run_dir / "log.csv")
+        ref = read_reference(reference, dt=traj.dt)
+    except Exception:  # noqa: BLE001 - nothing logged, or no usable reference: nothing to judge
+        return None
+    if len(ref.pos) != len(traj):
+        return None
+    sampled = sample_flight(log, len(traj), traj.dt, cfg.flight.hold_s, tip_body_m(cfg))
+    out = check_contact(sampled.tip, sampled.body[:, 2], sampled.observed, ink_weight(ref),
+                        traj.dt, touch_height_m(cfg))  # fmt: skip
+    f = run_dir / "metrics.json"
+    if f.is_file():
+        try:
+            m = json.loads(f.read_text())
+        except (OSError, ValueError):
+            m = {}
+        m.update(out.metrics())
+        atomic_write_text(f, json.dumps(m, indent=2, default=json_default) + "\n")
     return out

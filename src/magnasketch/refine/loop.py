@@ -26,7 +26,7 @@ from magnasketch.flight.backend import Backend
 from magnasketch.flight.safety import TrackingBound
 from magnasketch.flightlog import read_flight_log
 from magnasketch.refine.bounds import SetpointBounds
-from magnasketch.refine.contact import check_contact
+from magnasketch.refine.contact import check_contact, touch_height_m
 from magnasketch.refine.folder import DrawOutput, clear_refine_dir, with_command, write_back
 from magnasketch.refine.learn import LearningSettings, correction
 from magnasketch.refine.measure import Tracking, sample_flight, tip_body_m, tracking
@@ -179,7 +179,8 @@ def _measure_into(rec: FlightRecord, folder: Path, flown: Trajectory, draw: Draw
         return None
     sampled = sample_flight(log, len(flown), flown.dt, cfg.flight.hold_s, tip_body_m(cfg))
     track = tracking(sampled, flown, draw.reference, model.tip_offset_m)
-    rec.contact = check_contact(sampled.tip, sampled.observed, track.inking, flown.dt)
+    rec.contact = check_contact(sampled.tip, sampled.body[:, 2], sampled.observed, track.inking,
+                                flown.dt, touch_height_m(cfg))  # fmt: skip
     rec.tip_error_mean_m, rec.tip_error_p95_m, rec.observed = (
         track.mean_m,
         track.p95_m,
