@@ -236,6 +236,12 @@ def _fly(run: DrawRun, setpoints: Trajectory, drawing: Drawing, uri: str, seed: 
                      on_event=lambda e: None)  # fmt: skip
         advance(n, n)
     run.say(f"fly ({uri}): {result.status}{' - ' + result.reason if result.reason else ''}")
+    if (run.out / "reference.csv").is_file():
+        from magnasketch.refine.contact import check_flight
+
+        contact = check_flight(run.out, setpoints, run.out / "reference.csv", cfg)
+        if contact is not None:
+            run.say(contact.line())
     if result.status != "landed":
         raise UserError(
             f"flight ended early: {result.reason or result.status}; the log so far is in "

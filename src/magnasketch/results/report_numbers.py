@@ -40,7 +40,10 @@ _KNOWN = {
     "ink_to_stroke_mean_m", "stroke_to_ink_mean_m", "coverage", "stray_ink_m",
     "aligned_spatial_error_mean_m", "aligned_spatial_error_p95_m", "aligned_coverage",
     "aligned_stray_ink_m", "placement_yaw_deg", "placement_offset_m", "ink_length_m",
-    "ink_extent_m",
+    "ink_extent_m", "scored_against", "temporal_error_against", "contact_as_planned",
+    "contact_strokes", "contact_missed_strokes", "contact_late_touch_strokes",
+    "contact_late_lift_strokes", "contact_worst_touch_delay_s", "contact_worst_lift_delay_s",
+    "contact_unplanned_m", "contact_observed_share",
 }  # fmt: skip
 
 
@@ -55,6 +58,29 @@ def _pct(v: float | None) -> str | None:
 def _add(rows: list[Row], label: str, value: str | None) -> None:
     if value is not None:
         rows.append((label, value))
+
+
+def _contact(m: Mapping[str, Any]) -> str | None:
+    """The contact check (``contact_*`` keys of refine/contact.py) in words, or None."""
+    n = m.get("contact_strokes")
+    if not isinstance(n, int):
+        return None
+    if m.get("contact_as_planned"):
+        return f"as planned on all {n} strokes"
+    share = _num(m, "contact_observed_share")
+    if share is not None and share < 0.9:
+        return f"not judged: the log covers {share * 100:.0f} % of the planned contact"
+    parts = []
+    for key, what in (("contact_missed_strokes", "skipped"),
+                      ("contact_late_touch_strokes", "touched late"),
+                      ("contact_late_lift_strokes", "lifted late")):  # fmt: skip
+        k = m.get(key)
+        if isinstance(k, int) and k:
+            parts.append(f"{k} of {n} strokes {what}")
+    drag = _num(m, "contact_unplanned_m")
+    if drag:
+        parts.append(f"{drag * 1e3:.0f} mm dragged between strokes")
+    return ", ".join(parts) or "not as planned"
 
 
 def _fmt_raw(v: Any) -> str:
@@ -169,6 +195,13 @@ def report_numbers(
         "Drawing time (pen-down phase)",
         None if "draw_s" not in lg else f"{lg['draw_s']:.1f} s",
     )
+    if m.get("scored_against") == "trajectory":
+        out.warnings.append("The ink was scored against the trajectory's pen-down path, not the "
+                            "drawing's strokes (no strokes.svg was found).")  # fmt: skip
+    _add(out.flight, "Stylus contact (from the estimate)", _contact(m))
+    if m.get("contact_as_planned") is False and _num(m, "contact_observed_share") is not None \
+            and float(m["contact_observed_share"]) >= 0.9:  # fmt: skip
+        out.warnings.append(f"The stylus did not touch and lift as planned: {_contact(m)}.")
     tilt = _num(m, "max_tilt_deg")
     _add(out.flight, "Largest tilt", None if tilt is None else f"{tilt:.1f} deg")
     lo = _num(m, "min_motor")
