@@ -59,7 +59,9 @@ def fly_cmd(
     dry_run: bool = typer.Option(
         False, "--dry-run", help="Run every check and print the plan without arming."
     ),
-    start: str | None = typer.Option(None, "--start", help="sim://: start at x,y (board frame)."),
+    start: str | None = typer.Option(
+        None, "--start", help="sim://: start at x,y (board frame; default: the first setpoint)."
+    ),
     seed: int = typer.Option(0, "--seed", help="sim://: random seed."),
     strokes: Path | None = typer.Option(
         None,
@@ -92,8 +94,10 @@ def fly_cmd(
         else f"  metrics: no --strokes and no strokes.svg beside {trajectory}: scored against "
         "the trajectory's pen-down path (metrics.json: scored_against = trajectory)"
     )
+    # a virtual drone starts under the drawing's first point, as draw's simulated flight does
+    first = (float(traj.pos[0, 0]), float(traj.pos[0, 1]))
     backend = make_backend(uri, cfg, pose, seed=seed,
-                           start_xy=_xy(start, "--start") or (0.0, 0.0))  # fmt: skip
+                           start_xy=_xy(start, "--start") or first)  # fmt: skip
     if dry_run:
         for line in live_checks(backend, cfg):
             typer.echo(f"  {line}")
