@@ -344,6 +344,7 @@ def _validate(cfg: Config, source: str) -> None:
         if controller not in ("pid", "mellinger"):
             raise UserError(f"{source}: {name}.controller must be 'pid' or 'mellinger'")
     for name, n, hi in (("mellinger_xy_gains", 4, (5.0, 1.0, 5.0, 2.0)),
+                        ("mellinger_z_gains", 4, (5.0, 2.0, 5.0, 2.0)),
                         ("mellinger_att_gains", 2, (300000.0, 40000.0))):  # fmt: skip
         gains = getattr(cfg.flight, name)
         if gains and (len(gains) != n or not all(0 <= g <= h for g, h in zip(gains, hi, strict=False))):

@@ -153,6 +153,13 @@ class FlightConfig:
         "after it (empty = leave the drone's; stiffer ones for a drone pushed around by a slow "
         "lateral disturbance: docs/disturbance.md)",
     )
+    mellinger_z_gains: tuple[float, ...] = fld(
+        (),
+        "N/m, N s/m, N/(m s), m s",
+        "ctrlMel.kp_z, kd_z, ki_z, i_range_z to write before a Mellinger flight and restore after "
+        "it (empty = leave the drone's); identify sets a softer kp_z for a drone whose estimate "
+        "and motors lag so much that the stock one makes the stylus bounce",
+    )
     mellinger_att_gains: tuple[float, ...] = fld(
         (),
         "PWM/rad, PWM s/rad",

@@ -39,6 +39,8 @@ STEADY_SHARE = 0.1
 
 MEL_XY_GAINS = ("kp_xy", "kd_xy", "ki_xy", "i_range_xy")
 """``ctrlMel.*`` names of ``flight.mellinger_xy_gains``, in its order."""
+MEL_Z_GAINS = ("kp_z", "kd_z", "ki_z", "i_range_z")
+"""``ctrlMel.*`` names of ``flight.mellinger_z_gains``, in its order."""
 MEL_ATT_GAINS = ("kR_xy", "kw_xy")
 """``ctrlMel.*`` names of ``flight.mellinger_att_gains``, in its order."""
 
@@ -109,6 +111,7 @@ class ParamPlan:
             if flight_cfg.mellinger_mass_thrust > 0:
                 writes["ctrlMel.massThrust"] = float(flight_cfg.mellinger_mass_thrust)
             for names, gains in ((MEL_XY_GAINS, flight_cfg.mellinger_xy_gains if tuned else ()),
+                                 (MEL_Z_GAINS, flight_cfg.mellinger_z_gains),
                                  (MEL_ATT_GAINS, flight_cfg.mellinger_att_gains if tuned else ())):  # fmt: skip
                 writes.update({f"ctrlMel.{n}": float(g) for n, g in zip(names, gains, strict=False)})
         return cls(writes)

@@ -14,7 +14,9 @@ Keys written (sections of :mod:`magnasketch.config`):
 - ``sim.thrust_base_pwm`` and the ``sim`` gains the drone's parameters differ in (read, not fitted);
 - ``flight.mellinger_mass_thrust`` and ``flight.thrust_base_pwm``: the controllers' thrust
   feed-forward corrected for the thrust scale (:mod:`magnasketch.identify.feedforward`), written
-  to the drone before each flight so it hovers and presses as the model does.
+  to the drone before each flight so it hovers and presses as the model does;
+- ``flight.mellinger_z_gains``: a softer height gain for a drone whose motors and estimate lag
+  (:mod:`magnasketch.identify.zgains`).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from magnasketch.identify.feedforward import feed_forward_keys
 from magnasketch.identify.fit import SIM_LOOP_DELAY_S, MotorFit
 from magnasketch.identify.loop import AxisLoop
 from magnasketch.identify.stats import Estimate
+from magnasketch.identify.zgains import z_gain_keys
 
 WRITE_IF: dict[str, tuple[float, float]] = {
     "thrust_scale": (0.05, math.inf),
@@ -105,6 +108,12 @@ class Identification:
                 put("sim", name, round(max(e.value, 0.0), 4), fitted)
             else:
                 put("model", name, e.value, fitted)
+        lags = {k: est[k] for k in ("motor_tau_s", "estimate_delay_s")}
+        if all(math.isfinite(e.se) and e.se <= WRITE_IF[k][1] for k, e in lags.items()):
+            zk = z_gain_keys(lags["motor_tau_s"].value, lags["estimate_delay_s"].value, cfg,
+                             self.drone_params)  # fmt: skip
+            for key, (value, note) in zk.items():
+                put("flight", key, value, note)
         if self.mass_weighed:
             put(
                 "model",

@@ -18,6 +18,7 @@ held. Board frame, m.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,6 +62,11 @@ class LearningSettings:
     """In flight: land early if the estimated tip is further than this from the drawing ..."""
     bound_s: float = 0.1
     """... for this long (s)."""
+    noise_sd_m: float = 0.0
+    """The estimate's position noise SD per axis (m): the structured step keeps only what
+    stands out of it (refine sets it from ``sim.lighthouse_jitter_m``; 0 = keep everything)."""
+    noise_tau_s: float = 0.0
+    """... and its correlation time (s)."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.gain <= 1.0:
@@ -88,31 +94,51 @@ def regressors(ref: Reference) -> list[np.ndarray]:
     return out
 
 
-def systematic_error(track: Tracking, ref: Reference, ridge: float = 1e-3) -> np.ndarray:
+def systematic_error(track: Tracking, ref: Reference, ridge: float = 1e-3,
+                     noise_sd_m: float = 0.0, noise_tau_s: float = 0.0,
+                     wald_min: float = 16.8) -> np.ndarray:  # fmt: skip
     """The repeatable part (N, 2) of the x-y error of ``track``: least squares on the
-    :func:`regressors` over the observed samples (the ink ones weighted 1, the others 0.3)."""
+    :func:`regressors` over the observed samples (the ink ones weighted 1, the others 0.3).
+    With a measurement noise (``noise_sd_m`` per axis, correlated over ``noise_tau_s``: the
+    configured Lighthouse jitter), an axis's fit is kept only if it stands out of that noise
+    jointly (Wald statistic of its six coefficients against their noise-only covariance at
+    least ``wald_min``, the 99 % point of chi-square with 6 degrees of freedom): at the noise
+    floor (a drone the model already describes) the step is then zero instead of a fit to one
+    flight's noise."""
     w = np.where(track.inking, 1.0, 0.3) * track.observed
     out = np.zeros((len(w), 2))
+    r = math.exp(-ref.dt / noise_tau_s) if noise_tau_s > 0 else 0.0
+    inflation = (1 + r) / (1 - r)  # the variance of a mean of AR(1) noise, per sample
     for c, phi in enumerate(regressors(ref)):
         sw = np.sqrt(w)[:, None]
         a, b = phi * sw, track.error[:, c] * sw[:, 0]
-        theta = np.linalg.solve(a.T @ a + ridge * max(float(w.sum()), 1.0) * np.eye(a.shape[1]),
-                                a.T @ b)  # fmt: skip
+        h = a.T @ a + ridge * max(float(w.sum()), 1.0) * np.eye(a.shape[1])
+        theta = np.linalg.solve(h, a.T @ b)
+        if noise_sd_m > 0:
+            hi = np.linalg.inv(h)
+            cov = hi @ (a.T @ a) @ hi * noise_sd_m**2 * inflation
+            wald = float(theta @ np.linalg.solve(cov + 1e-30 * np.eye(len(theta)), theta))
+            if wald < wald_min:  # jointly: the regressors are collinear (velocity, direction)
+                theta = np.zeros_like(theta)
         out[:, c] = phi @ theta
     return out
 
 
 def correction(
     track: Tracking, traj: Trajectory, ref: Reference, model: ClosedLoopModel,
-    settings: LearningSettings, gain: float | None = None,
+    settings: LearningSettings, gain: float | None = None, learn_z: bool | None = None,
 ) -> np.ndarray:  # fmt: skip
-    """The setpoint change (N, 3; m) after a flight of ``traj`` measured as ``track``."""
+    """The setpoint change (N, 3; m) after a flight of ``traj`` measured as ``track``;
+    ``learn_z`` overrides ``settings.learn_z`` (refine learns the height only while the stylus
+    contact is not as planned)."""
     k = settings.gain if gain is None else gain
     e = np.asarray(track.error, float)
-    exy = systematic_error(track, ref) if settings.mode == "structured" else e[:, 0:2]
+    exy = (systematic_error(track, ref, noise_sd_m=settings.noise_sd_m,
+                            noise_tau_s=settings.noise_tau_s)
+           if settings.mode == "structured" else e[:, 0:2])  # fmt: skip
     step = np.zeros_like(e)
     step[:, 0:2] = deconvolve(exy, model.g_xy, settings.regularisation)
-    if settings.learn_z:
+    if settings.learn_z if learn_z is None else learn_z:
         step[:, 2:3] = deconvolve(e[:, 2:3], model.g_z, settings.regularisation)
     step = lowpass_zero_phase(step, traj.dt, settings.cutoff_hz)
     return k * end_taper(traj.pos)[:, None] * step

@@ -14,6 +14,7 @@ the best setpoints flown are written back to ``OUT/setpoints.csv`` (the file the
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,6 +56,8 @@ class _Best:
     flight: int
     command: np.ndarray
     track: Tracking
+    contact_ok: bool = False
+    """The flight's stylus contact was as planned: its height is not learned from."""
 
 
 def refine(
@@ -77,6 +80,9 @@ def refine(
     k >= 2 (wipe the board), False stops. A KeyboardInterrupt (or any other error) is re-raised
     once the best setpoints and the summary are written."""
     st = settings or LearningSettings()
+    if st.noise_sd_m == 0 and cfg.sim.noise == "lighthouse":  # the positioning noise configured
+        st = dataclasses.replace(st, noise_sd_m=cfg.sim.lighthouse_jitter_m,
+                                 noise_tau_s=cfg.sim.lighthouse_jitter_tau_s)  # fmt: skip
     traj, ref = draw.setpoints, draw.reference
     assert traj.command is not None
     bounds = SetpointBounds(traj, cfg, board, st.max_change_m, _inking(draw))
@@ -98,7 +104,8 @@ def refine(
             better = track is not None and (best is None or track.mean_m < best.track.mean_m)
             if better:
                 assert track is not None
-                best, gain, rec.learned = _Best(k, cmd.copy(), track), st.gain, True
+                ok = rec.contact is not None and rec.contact.as_planned
+                best, gain, rec.learned = _Best(k, cmd.copy(), track, ok), st.gain, True
             elif rec.status != "interrupted":
                 gain *= 0.5  # not learned from: the next flight re-learns from the best, gentler
             rec.metrics = add_to_metrics(draw.refine_dir / f"flight_{k}", rec)
@@ -111,7 +118,8 @@ def refine(
                 break
             if k < flights:
                 base = best.command if best is not None else traj.command
-                step = (correction(best.track, traj, ref, model, st, gain)
+                step = (correction(best.track, traj, ref, model, st, gain,
+                                   learn_z=st.learn_z and not best.contact_ok)
                         if best is not None else 0.0)  # fmt: skip
                 why = bounds.describe(base + step)
                 cmd, n_clipped = bounds.clip(base, base + step)
