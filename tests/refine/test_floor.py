@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from magnasketch.reference import Reference
 from magnasketch.refine.learn import regressors, systematic_error
 from magnasketch.refine.measure import Tracking
-from magnasketch.reference import Reference
 
 
 def _ref(n: int = 2000, dt: float = 0.01) -> Reference:
