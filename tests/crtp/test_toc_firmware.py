@@ -23,7 +23,15 @@ from magnasketch.crtp.firmware_table import log_entries, param_entries
 from magnasketch.crtp.toc import LOG_VARS, PARAM_VARS, toc_crc, toc_entry
 from magnasketch.firmware import supervisor as SV
 from magnasketch.firmware.params import BOOT_VALUES, PARAM_SPECS, default_values
-from magnasketch.firmware.pid import G_ATT_KP, G_RATE_KD
+from magnasketch.firmware.pid import (
+    K_D,
+    K_P,
+    PID_PITCH,
+    PID_PITCH_RATE,
+    PID_ROLL,
+    PID_ROLL_RATE,
+    gain,
+)
 from magnasketch.firmware.stabilizer import MODE_MELLINGER, MODE_PID
 from magnasketch.sim.vehicle import VirtualCrazyflie
 
@@ -109,7 +117,7 @@ def test_parameters_read_write_and_reach_the_models(serve) -> None:  # noqa: ANN
         assert el("pid_rate.roll_kd").is_persistent() and el("led.bitmask").ctype == "uint8_t"
         assert _call(p.get_default_value, "velCtlPid.vzKi") == pytest.approx(15.0)
         writes = {"posCtlPid.zKp": 2.5, "velCtlPid.vzKp": 20.0, "pid_attitude.roll_kp": 7.0,
-                  "pid_attitude.pitch_kp": 7.0, "pid_rate.roll_kd": 3.0, "pid_rate.pitch_kd": 3.0,
+                  "pid_rate.pitch_kd": 3.0,
                   "posCtlPid.thrustBase": 38000, "hlCommander.vland": 0.3, "led.bitmask": 5,
                   "locSrv.extPosStdDev": 0.02, "kalman.pNAcc_z": 0.8}  # fmt: skip
         for name, value in writes.items():
@@ -119,7 +127,11 @@ def test_parameters_read_write_and_reach_the_models(serve) -> None:  # noqa: ANN
                                 2.0), name  # fmt: skip
         assert v.poscon.pz.kp == 2.5 and v.poscon.vz.kp == 20.0
         assert v.poscon.thrust_base == 38000
-        assert v.att_gains[G_ATT_KP] == 7.0 and v.att_gains[G_RATE_KD] == 3.0
+        # roll and pitch are PIDs of their own: a roll gain leaves pitch alone, and the other way
+        assert v.att_gains[gain(PID_ROLL, K_P)] == 7.0 and v.att_gains[gain(PID_PITCH, K_P)] == 6.0
+        assert v.att_gains[gain(PID_PITCH_RATE, K_D)] == 3.0
+        assert v.att_gains[gain(PID_ROLL_RATE, K_D)] == 2.5
+        assert v.high_level.landing_velocity == pytest.approx(0.3)  # hlCommander.vland
         with pytest.raises(AttributeError):  # cflib knows it is read-only...
             p.set_value("deck.bcLighthouse4", 0)
         p.set_value_raw("deck.bcLighthouse4", 0x08, 0)  # ...and so does the drone

@@ -6,7 +6,9 @@ forward), a high-level planner moving along min-jerk segments, the firmware's pr
 between low-level and high-level setpoints (as strict as the real one: a high-level commander
 without a plan cuts the motors), the setpoint watchdog, Kalman variances that settle after a
 reset, a Lighthouse deck with both base stations in view, a sagging battery, an ink trace and the
-firmware's parameter table. It needs no arming: the supervisor bits say "armed, can fly" (with
+firmware's parameter table; ``setpoint`` flies any decoded setpoint's position and velocity axes
+and ``hl_command`` runs the firmware's high-level commander (uploaded trajectories, spirals...)
+on the same point mass. It needs no arming: the supervisor bits say "armed, can fly" (with
 "flying" while airborne, "high-level commander active" while it has a plan), an emergency stop cuts
 the motors, a reboot only resets the parameters. The floor is the board surface (z = 0, board
 frame): the drone takes off from and lands on the board. It exists so the flight sequence, the
@@ -21,6 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from magnasketch.config import Config
+from magnasketch.firmware.commander import ABS, OFF, VEL, Setpoint
+from magnasketch.firmware.hl_commander import HighLevelCommander
+from magnasketch.firmware.hl_planner import IDLE, Planner
 from magnasketch.firmware.params import ParamTable, default_values
 from magnasketch.firmware.supervisor import (
     AUTO_ARM,
@@ -93,6 +98,7 @@ class KinematicStandIn:
         self._ll_t = -1e9
         self._ll_valid_until: float | None = None
         self._seg: _Segment | None = None
+        self.high_level = HighLevelCommander(Planner())  # hl_command's plans (trajectories...)
         self._sp_pos = self.pos.copy()
         self._sp_vel = np.zeros(3)
         self._ink: list[list[tuple[float, float]]] = []
@@ -109,9 +115,31 @@ class KinematicStandIn:
         self._ll = (np.array([x, y, z], float), np.zeros(3), np.zeros(3))
         self._low_level()
 
+    def setpoint(self, sp: Setpoint) -> None:
+        """Any decoded setpoint, kinematically: absolute axes go to its position, velocity axes
+        move at its velocity (hover's body-frame one turned by the yaw), axes that are off hold
+        where the drone is; thrust 0 with z off (an RPYT zero) is motors off. Attitudes and
+        thrust are not flown."""
+        if sp.is_null or (sp.modes[2] == OFF and sp.thrust <= 0):
+            self.setpoint_stop()
+            return
+        vel = np.asarray(sp.vel, float).copy()
+        if sp.velocity_body:
+            c, s = math.cos(self.yaw), math.sin(self.yaw)
+            vel[0], vel[1] = c * sp.vel[0] - s * sp.vel[1], s * sp.vel[0] + c * sp.vel[1]
+        pos, v = self.pos.copy(), np.zeros(3)
+        for k in range(3):
+            if sp.modes[k] == ABS:
+                pos[k] = sp.pos[k]
+            elif sp.modes[k] == VEL:
+                v[k] = vel[k]
+        self._ll = (pos, v, np.zeros(3))
+        self._low_level()
+
     def _low_level(self) -> None:
         self._prio, self._ll_t, self._ll_valid_until = "ll", self.t, None
         self._seg = None  # a low-level setpoint disables the high-level planner
+        self.high_level.planner.stop()
         self.motors_on = True
 
     def setpoint_stop(self) -> None:
@@ -155,14 +183,29 @@ class KinematicStandIn:
     def hl_stop(self) -> int:
         """Stop the high-level planner: motors off if it has priority."""
         self._seg = None
+        self.high_level.planner.stop()
         if self._prio == "hl":
             self._motors_off()
+        return 0
+
+    def hl_command(self, fn) -> int:  # noqa: ANN001 - Callable[[HighLevelCommander, float], ...]
+        """Run ``fn(high_level, t)`` now; a plan it starts (a trajectory, a spiral...) is flown
+        by the firmware's planner instead of the stand-in's own segments."""
+        planner = self.high_level.planner
+        if planner.state == IDLE:
+            planner.tell_state(self._start_point(), self.vel, self.yaw)
+        fn(self.high_level, self.t)
+        if planner.state != IDLE:
+            self._seg = None
+            if self._prio == "hl":
+                self.motors_on = True
         return 0
 
     def _start_point(self) -> np.ndarray:
         return self._sp_pos.copy() if self._prio == "hl" and self.motors_on else self.pos.copy()
 
     def _plan(self, target: np.ndarray, dur: float, kind: str) -> None:
+        self.high_level.planner.stop()
         self._seg = _Segment(self._start_point(), target, self.t, dur, kind)
         if self._prio == "hl":
             self.motors_on = True
@@ -194,7 +237,7 @@ class KinematicStandIn:
         bits = _READY
         if self.status == "flying" and self.pos[2] > _AIRBORNE_M:
             bits |= IS_FLYING
-        if self._seg is not None:
+        if self._seg is not None or self.high_level.planner.state != IDLE:
             bits |= HL_ACTIVE
         return bits
 
@@ -209,6 +252,8 @@ class KinematicStandIn:
         v = self.param_table.set(name, value)
         if name == "kalman.resetEstimation" and v >= 1:
             self._reset_t = self.t
+        elif name == "hlCommander.groupmask":
+            self.high_level.group_mask = int(v)
 
     def get_param(self, name: str) -> float:
         """Read a firmware parameter (KeyError for unknown names)."""
@@ -238,6 +283,9 @@ class KinematicStandIn:
                     return self.pos.copy(), np.zeros(3), np.zeros(3)
                 return self._ll
         if self._seg is None:
+            ev = self.high_level.planner.evaluate(self.t)
+            if ev is not None:
+                return ev[0], ev[1], ev[2]
             if self.motors_on:
                 self._motors_off()
             return None

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from magnasketch.config import load_config
+from magnasketch.firmware.controller_modes import MEL_MANUAL, MEL_XY_ABS, N_MEL_SP
 from magnasketch.firmware.mellinger import (
     MASS,
     N_MEL_STATE,
@@ -17,12 +18,18 @@ from magnasketch.firmware.mellinger import (
     mellinger_step,
 )
 from magnasketch.firmware.pid import (
+    K_P,
+    PID_PITCH,
+    PID_ROLL,
+    RATE_PITCH,
+    RATE_ROLL,
     N_ATT_STATE,
     Lpf2p,
     Pid,
     PositionController,
     attitude_gains,
     attitude_rate_step,
+    gain,
 )
 from magnasketch.firmware.power import distribute, hover_pwm, motor_params, pwm_to_u
 from magnasketch.model.dynamics import state_derivative
@@ -146,14 +153,53 @@ def test_mellinger_hover_and_feedforward(cfg):
     s = np.zeros(N_MEL_STATE)
     mellinger_reset(s)
     q = np.array([1.0, 0, 0, 0])
-    sp = np.zeros(13)
+    sp = np.zeros(N_MEL_SP)
     est = np.zeros(6)
-    thrust, r, p, y = mellinger_step(g, s, q, np.zeros(3), sp, est, True, 0.002)
+    thrust, r, p, y = mellinger_step(g, s, q, np.zeros(3), sp, est, MEL_XY_ABS, 0.002)
     assert thrust == pytest.approx(0.034 * 9.81 * 132000, rel=1e-6)
     assert abs(r) < 1e-6 and abs(p) < 1e-6 and abs(y) < 1e-6
     # acceleration feed-forward in +x: the desired thrust tilts forward, i.e. nose down,
     # which in the legacy convention is a negative pitch command
     mellinger_reset(s)
     sp[6] = 1.0
-    _, r, p, _ = mellinger_step(g, s, q, np.zeros(3), sp, est, True, 0.002)
+    _, r, p, _ = mellinger_step(g, s, q, np.zeros(3), sp, est, MEL_XY_ABS, 0.002)
     assert p < -1000 and abs(r) < 1e-6
+
+
+def test_roll_and_pitch_have_their_own_attitude_gains(cfg):
+    g = attitude_gains(cfg.sim)
+    g[gain(PID_ROLL, K_P)] = 12.0  # what a pid_attitude.roll_kp write does
+    s = np.zeros(N_ATT_STATE)
+    cr, cp, _ = attitude_rate_step(g, s, np.zeros(3), np.zeros(3), 5.0, 5.0, 0.0, 0.002)
+    s[:] = 0
+    g[gain(PID_ROLL, K_P)] = g[gain(PID_PITCH, K_P)]
+    cr_same, cp_same, _ = attitude_rate_step(g, s, np.zeros(3), np.zeros(3), 5.0, 5.0, 0.0, 0.002)
+    assert cp == cp_same  # the pitch loop did not see the roll gain
+    assert cr > 1.5 * cr_same  # the roll loop did
+
+
+def test_rate_mode_takes_the_setpoint_rate(cfg):
+    g, s = attitude_gains(cfg.sim), np.zeros(N_ATT_STATE)
+    # desired roll angle 30 deg but roll in rate mode at 0 deg/s: no roll command
+    cr, cp, _ = attitude_rate_step(g, s, np.zeros(3), np.zeros(3), 30.0, 0.0, 0.0, 0.002,
+                                   RATE_ROLL, 0.0, 0.0)  # fmt: skip
+    assert cr == 0.0 and cp == 0.0
+    s[:] = 0
+    # pitch rate 100 deg/s (legacy sign) against a still drone: a positive pitch command
+    _, cp, _ = attitude_rate_step(g, s, np.zeros(3), np.zeros(3), 0.0, 0.0, 0.0, 0.002,
+                                  RATE_PITCH, 0.0, 100.0)  # fmt: skip
+    assert cp > 0
+
+
+def test_mellinger_manual_mode_flies_the_setpoint_attitude_and_thrust(cfg):
+    g = mellinger_gains(cfg.sim, 0.034)
+    s = np.zeros(N_MEL_STATE)
+    mellinger_reset(s)
+    q = np.array([1.0, 0, 0, 0])
+    sp = np.zeros(N_MEL_SP)
+    sp[13], sp[15], sp[16] = 10.0, 30000.0, 1.0  # roll 10 deg, thrust 30000, z off
+    thrust, r, p, _ = mellinger_step(g, s, q, np.zeros(3), sp, np.zeros(6), MEL_MANUAL, 0.002)
+    assert thrust == 30000.0  # the setpoint's thrust, not the z loop's
+    assert r > 1000 and abs(p) < 1e-6 * abs(r)  # rolls right towards +10 deg
+    sp[15] = 0.0  # no thrust: motors off, the controller reset
+    assert mellinger_step(g, s, q, np.zeros(3), sp, np.zeros(6), MEL_MANUAL, 0.002)[0] == 0.0

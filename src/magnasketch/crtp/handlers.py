@@ -2,24 +2,23 @@
 commander, arming and emergency stops.
 
 Formats (from cflib's commander.py / high_level_commander.py / supervisor.py and the firmware's
-``crtp_commander_generic.c``): legacy RPYT ``<fffH`` on port 3 (zero thrust only: motors off);
-generic commander port 7 channel 0, a type byte then the payload, exactly the firmware's size
+``crtp_commander_generic.c``): legacy RPYT ``<fffH`` on port 3 (roll, pitch, yaw, thrust with the
+``flightmode.*`` modes and the thrust lock: :mod:`magnasketch.firmware.rpyt`); generic commander port 7 channel 0, a type byte then the payload, exactly the firmware's size
 (the firmware asserts on it; here a packet of the wrong size is recorded as ``malformed`` and
 ignored): stop (0, any payload), velocity world (8, and legacy 1 with the yaw rate negated,
 ``<ffff`` vx vy vz m/s world, yaw rate deg/s), z-distance (9, legacy 2: roll, pitch deg, yaw
 rate, z m), alt-hold (4: roll, pitch, yaw rate, vz), hover (10, legacy 5: body-frame vx, vy m/s,
 yaw rate, z m), full state (6, ``<hhhhhhhhhIhhh``), position (7, ``<ffff`` x y z m, yaw deg; at
 least 16 bytes: the firmware does not check). An unknown type is the firmware's zeroed setpoint:
-motors off (recorded as ``stop``). CPPM (3) and manual (11) are recorded as unsupported and
-ignored. Channel 1 meta: notify-stop ``<BI``. High-level port 8: :mod:`magnasketch.crtp.highlevel`.
+motors off (recorded as ``stop``). CPPM (3, ``9 + 2 n_aux`` bytes) and manual (11, ``<fffHB``):
+:mod:`magnasketch.firmware.rpyt`. Channel 1 meta: notify-stop ``<BI``. High-level port 8: :mod:`magnasketch.crtp.highlevel`.
 Supervisor port 9: channel 0 queries ``[cmd]`` (0x01-0x0B one bit ``[0x80|cmd, bit]``, 0x0C the
 whole ``supervisor.info`` ``[0x8C, uint16]``), channel 1 commands (arm ``[0x01, do_arm]`` ->
 ``[0x81, success, is_armed]``, crash recovery ``[0x02]`` -> ``[0x82, success, recovered]``,
 emergency stop ``[0x03]``, its watchdog ``[0x04]`` -> ``[0x80|cmd]``); the localization port's
 legacy emergency stop (6, channel 1, ``[3]`` and watchdog ``[4]``). World-frame values become
 board-frame vehicle calls here (body-frame velocities, attitude angles and rates stay as they are).
-A vehicle without the generic ``setpoint`` call (the kinematic test double) gets full-state,
-position and stop setpoints only; the others are recorded as unsupported.
+Every vehicle takes the generic ``setpoint`` call (the :class:`Vehicle` contract).
 """
 
 from __future__ import annotations
@@ -35,6 +34,8 @@ from magnasketch.crtp import codec
 from magnasketch.crtp.highlevel import HighLevelHandler
 from magnasketch.crtp.record import Received
 from magnasketch.firmware import commander as fc
+from magnasketch.firmware import rpyt
+from magnasketch.firmware.interface import RadioInterface
 from magnasketch.firmware.supervisor import IS_ARMED
 
 if TYPE_CHECKING:
@@ -61,6 +62,7 @@ class CommandHandler:
     def __init__(self, srv: VirtualCrazyflieServer) -> None:
         self.srv = srv
         self.high_level = HighLevelHandler(self)
+        self._rpyt_decoder = rpyt.RpytDecoder()
 
     def note(self, kind: str, args: tuple) -> None:
         """Record a command (with whether the drone is airborne right now)."""
@@ -100,13 +102,33 @@ class CommandHandler:
                 self.note("unsupported", (port, ch, *data[:4]))
 
     def _rpyt(self, data: bytes) -> None:
-        roll, pitch, yawrate, thrust = struct.unpack("<fffH", bytes(data[:14]))
-        if thrust == 0:
-            # what cflib's close_link() sends: zero thrust, i.e. motors off
-            self.note("rpyt_zero", ())
-            self.srv.vehicle.setpoint_stop()
+        """A legacy RPYT setpoint, decoded with the drone's ``flightmode.*`` parameters
+        (:mod:`magnasketch.firmware.rpyt`)."""
+        values = struct.unpack("<fffH", bytes(data[:14]))
+        vehicle = self.srv.vehicle
+        commander = vehicle.commander if isinstance(vehicle, RadioInterface) else None
+        priority = commander.priority if commander is not None else fc.PRIO_CRTP
+        sp = self._rpyt_decoder.decode(values, vehicle.get_param, priority)
+        if sp is None:  # carefree yaw mode: the firmware's ASSERT stops it (motors off, locked)
+            self.note("unsupported", ("rpyt", "carefree", *values))
+            vehicle.emergency_stop()
+            return
+        if sp.modes[2] == fc.OFF and sp.thrust == 0:
+            self.note("rpyt_zero", tuple(float(v) for v in values))  # motors off (close_link)
         else:
-            self.note("unsupported", ("rpyt", roll, pitch, yawrate, thrust))
+            self.note("rpyt", tuple(float(v) for v in values))
+        self._to_board(sp)
+        vehicle.setpoint(sp)
+
+    def _to_board(self, sp: fc.Setpoint) -> None:
+        """A decoded setpoint's world-frame values in the board frame (positions the decoder
+        leaves at zero are zero in the world frame; body-frame values stay)."""
+        board = self.srv.board
+        sp.pos = board.pos_to_board(np.asarray(sp.pos, float))
+        if not sp.velocity_body:
+            sp.vel = board.vec_to_board(np.asarray(sp.vel, float))
+        if sp.modes[5] == fc.ABS:
+            sp.yaw = float(board.yaw_to_board(sp.yaw))
 
     def _dropped(self) -> bool:
         """A streamed setpoint lost to the ``drop`` fault."""
@@ -147,8 +169,16 @@ class CommandHandler:
                 self.note("malformed", (0x7, 0, kind, len(body)))
                 return
             self._four_floats(kind, struct.unpack("<ffff", body))
-        elif kind in (T_CPPM, T_MANUAL):
-            self.note("unsupported", (0x7, 0, kind, len(body)))
+        elif kind == T_MANUAL or kind == T_CPPM:
+            size = rpyt.MANUAL_BYTES if kind == T_MANUAL else rpyt.cppm_size(body)
+            if len(body) != size or (kind == T_CPPM and body[0] & 0x0F > rpyt.MAX_AUX_RC_CHANNELS):
+                self.note("malformed", (0x7, 0, kind, len(body)))
+                return
+            if self._dropped():
+                return
+            sp = rpyt.manual(body) if kind == T_MANUAL else rpyt.cppm(body)
+            self.note(sp.kind, (sp.thrust, *sp.attitude_deg))
+            vehicle.setpoint(sp)
         else:  # the firmware decodes an unknown type as its zeroed setpoint: motors off
             self.note("stop", ("unknown type", kind))
             vehicle.setpoint_stop()
@@ -161,10 +191,6 @@ class CommandHandler:
             a, b, rate_dps, last = v[0], v[1], v[3], v[2]  # vx, vy, yaw rate, vz
         if kind in (T_LEGACY_VELOCITY, T_LEGACY_ZDISTANCE, T_LEGACY_HOVER):
             rate_dps = -rate_dps  # legacy yaw rates are inverted
-        setpoint = getattr(vehicle, "setpoint", None)
-        if setpoint is None:
-            self.note("unsupported", (0x7, 0, kind))
-            return
         if self._dropped():
             return
         self.note(name, tuple(float(x) for x in v))
@@ -179,7 +205,7 @@ class CommandHandler:
             sp = fc.althold(a, b, rate, last)
         # positions the decoder leaves at zero are zero in the world frame
         sp.pos = board.pos_to_board(np.array([0.0, 0.0, sp.pos[2]]))
-        setpoint(sp)
+        vehicle.setpoint(sp)
 
     # ----- supervisor -----
     def supervisor(self, ch: int, data: bytes) -> None:

@@ -27,8 +27,8 @@ A command for other groups (its mask shares no bit with the drone's, and is not 
 and ignored. A packet too short for its command is recorded as ``malformed`` and answered
 ``ENOEXEC`` (the firmware would read past the packet). Frames: heights and points become board
 frame here; uploaded trajectories stay in the positioning frame and are mapped by the planner
-with the server's board pose. The kinematic test double (no ``hl_command``) flies take-off,
-land, go_to (not linear) and stop; the other commands are answered ``ENOEXEC`` there.
+with the server's board pose. Every vehicle has ``high_level`` and ``hl_command`` (the
+:class:`magnasketch.firmware.interface.Vehicle` contract).
 """
 
 from __future__ import annotations
@@ -43,7 +43,6 @@ import numpy as np
 
 from magnasketch.crtp import codec
 from magnasketch.firmware.hl_commander import HighLevelCommander
-from magnasketch.firmware.hl_planner import Planner
 from magnasketch.firmware.supervisor import CAN_FLY
 
 if TYPE_CHECKING:
@@ -68,14 +67,11 @@ class HighLevelHandler:
 
     def __init__(self, commands: CommandHandler) -> None:
         self.commands = commands
-        self._fallback = HighLevelCommander(Planner())  # memory and groups of a test double
 
     @property
     def hl(self) -> HighLevelCommander:
         """The drone's high-level commander state (memory, definitions, group mask)."""
-        cmd = getattr(self.commands.srv.vehicle, "commander", None)
-        hl = getattr(cmd, "hl", None)
-        return hl if isinstance(hl, HighLevelCommander) else self._fallback
+        return self.commands.srv.vehicle.high_level
 
     def handle(self, data: bytes) -> None:
         """One packet: run it and answer."""
@@ -88,31 +84,17 @@ class HighLevelHandler:
         self.commands.srv.send(codec.PORT_HL, 0, reply)
 
     # ----- helpers -----
-    def _param(self, name: str, default: float) -> float:
-        table = getattr(self.commands.srv.vehicle, "param_table", None)
-        if table is not None and name in table:
-            return float(table.get(name))
-        return default
-
     def _gate(self, group: int, blockable: bool = True) -> int | None:
         """The firmware's checks before a command: blocked by the supervisor (EBUSY), then the
         group; None when the command applies."""
         if blockable and not self.commands.srv.vehicle.supervisor_info() & CAN_FLY:
             return errno.EBUSY
-        hl = self.hl
-        hl.group_mask = int(self._param("hlCommander.groupmask", hl.group_mask))
-        return None if hl.in_group(group) else 0
+        return None if self.hl.in_group(group) else 0
 
     def _run(self, fn: Callable[[HighLevelCommander, float], object]) -> int:
-        """Send a high-level command ``fn(hl, t)`` (ENOEXEC on a vehicle without hl_command). It
-        runs when it arrives (at once, or in a later firmware frame with the simulated radio's
+        """Send a high-level command ``fn(hl, t)``. It runs when it arrives (at once, or in a later firmware frame with the simulated radio's
         latency): a failure there is logged and recorded (``error``), never raised into the
         simulation."""
-        send = getattr(self.commands.srv.vehicle, "hl_command", None)
-        if send is None:
-            self.commands.note("unsupported", (codec.PORT_HL,))
-            return errno.ENOEXEC
-
         def safe(hl: HighLevelCommander, t: float) -> None:
             try:
                 with np.errstate(all="ignore"):
@@ -121,7 +103,7 @@ class HighLevelHandler:
                 _log.warning("high-level command failed on arrival: %r", e)
                 self.commands.note("error", (codec.PORT_HL, repr(e)))
 
-        return int(send(safe))
+        return int(self.commands.srv.vehicle.hl_command(safe))
 
     # ----- commands -----
     def _command(self, data: bytes) -> int:
@@ -138,10 +120,8 @@ class HighLevelHandler:
         vehicle = self.commands.srv.vehicle
         if cmd == SET_GROUP_MASK:
             note("hl_group_mask", (v[1],))
+            vehicle.set_param("hlCommander.groupmask", v[1])  # the parameter holds the mask
             self.hl.group_mask = v[1]
-            table = getattr(vehicle, "param_table", None)
-            if table is not None and "hlCommander.groupmask" in table:
-                vehicle.set_param("hlCommander.groupmask", v[1])
             return 0
         if cmd == DEFINE_TRAJECTORY:
             _, tid, loc, kind, offset, n = v
@@ -191,15 +171,13 @@ class HighLevelHandler:
         if cmd not in (TAKEOFF_VELOCITY, LAND_VELOCITY):
             fn = vehicle.hl_takeoff if up else vehicle.hl_land
             return fn(h - z0, dur, yaw_rad=yaw_b)
-        default = self._param("hlCommander.vtoff" if up else "hlCommander.vland", 0.5)
         h_b = h if rel else h - z0
 
         def with_velocity(hl: HighLevelCommander, t: float) -> None:
+            # velocity <= 0: the drone's hlCommander.vtoff / vland (set by its parameters)
             if up:
-                hl.takeoff_velocity = default
                 hl.takeoff_with_velocity(h_b, bool(rel), yaw_b, vel, t)
             else:
-                hl.landing_velocity = default
                 hl.land_with_velocity(h_b, bool(rel), yaw_b, vel, t)
 
         return self._run(with_velocity)

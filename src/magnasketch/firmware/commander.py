@@ -3,7 +3,7 @@
 - One setpoint slot with a timestamp and the priority of whoever wrote it: disabled 0, high-level
   commander 1, streamed low-level (CRTP) 2. A write is accepted if its priority is at least the
   current one; an accepted low-level setpoint stops the high-level planner.
-- ``notify_setpoint_stop(remain_valid_ms)`` relaxes the priority so the high-level commander can
+- ``notify_setpoint_stop(remain_valid_ms)`` relaxes the priority (to the lowest, 1) so the high-level commander can
   take over and tells it the current state estimate; ``remain_valid_ms`` is ignored (firmware
   before 2022.01 backdated the last setpoint by it).
 - A setpoint carries the firmware's per-axis modes (x, y, z, roll, pitch, yaw, quat: off,
@@ -36,11 +36,15 @@ from magnasketch.firmware.hl_commander import HighLevelCommander
 from magnasketch.firmware.hl_planner import IDLE, Planner
 
 PRIO_DISABLE, PRIO_HIGHLEVEL, PRIO_CRTP = 0, 1, 2
+PRIO_LOWEST = PRIO_HIGHLEVEL
+"""``COMMANDER_PRIORITY_LOWEST``: what a notify-stop relaxes the priority to (only a boot's
+priority is "disabled", which re-locks the RPYT thrust)."""
 WDT_STABILIZE_S = 0.5
 WDT_SHUTDOWN_S = 2.0
 
 NULL, FULL_STATE, POSITION, HIGHLEVEL, LEVEL = "null", "full_state", "position", "hl", "level"
 VELOCITY_WORLD, HOVER, ZDISTANCE, ALTHOLD = "velocity_world", "hover", "zdistance", "althold"
+RPYT, MANUAL, CPPM = "rpyt", "manual", "cppm"
 OFF, ABS, VEL = "off", "abs", "vel"
 """Setpoint modes (``modeDisable``, ``modeAbs``, ``modeVelocity``)."""
 # (x, y, z, roll, pitch, yaw, quat) of each kind, as the decoders set them; equal modes do not
@@ -55,6 +59,9 @@ _MODE = {
     ZDISTANCE: (OFF, OFF, ABS, ABS, ABS, VEL, OFF),
     ALTHOLD: (OFF, OFF, VEL, ABS, ABS, VEL, OFF),
     LEVEL: (OFF, OFF, ABS, ABS, ABS, VEL, OFF),
+    RPYT: (OFF, OFF, OFF, ABS, ABS, VEL, OFF),  # the default flight modes; see firmware.rpyt
+    MANUAL: (OFF, OFF, OFF, ABS, ABS, VEL, OFF),
+    CPPM: (OFF, OFF, OFF, ABS, ABS, VEL, OFF),
 }
 
 
@@ -63,10 +70,13 @@ class Setpoint:
     quaternion xyzw. ``rates`` are the attitude rates (roll, pitch, yaw; the yaw rate of the
     yaw-velocity modes); ``attitude_deg`` the roll and (legacy, nose up positive) pitch angles of
     the attitude modes; ``velocity_body``: x/y velocities in the yaw-aligned body frame (hover).
-    ``modes`` defaults to the kind's (x, y, z, roll, pitch, yaw, quat) modes."""
+    ``modes`` defaults to the kind's (x, y, z, roll, pitch, yaw, quat) modes. ``thrust`` (PWM
+    counts of 65535) is what the controllers use when z is off (RPYT, manual, CPPM); ``rates``
+    hold the firmware's ``attitudeRate`` fields (rad/s here): the PID's rate loop takes the roll
+    and legacy pitch rate of an axis in velocity mode."""
 
     __slots__ = ("kind", "pos", "vel", "acc", "yaw", "quat", "rates", "attitude_deg",
-                 "velocity_body", "modes")  # fmt: skip
+                 "velocity_body", "modes", "thrust")  # fmt: skip
 
     def __init__(
         self,
@@ -81,6 +91,7 @@ class Setpoint:
         attitude_deg: tuple[float, float] = (0.0, 0.0),
         velocity_body: bool = False,
         modes: tuple[str, ...] | None = None,
+        thrust: float = 0.0,
     ) -> None:
         self.kind = kind
         self.pos = np.zeros(3) if pos is None else np.asarray(pos, float)
@@ -92,6 +103,7 @@ class Setpoint:
         self.attitude_deg = (float(attitude_deg[0]), float(attitude_deg[1]))
         self.velocity_body = bool(velocity_body)
         self.modes = tuple(modes) if modes is not None else _MODE[kind]
+        self.thrust = float(thrust)
 
     @property
     def mode(self) -> tuple[str, ...]:
@@ -111,7 +123,7 @@ class Setpoint:
         rates = np.array([self.rates[0], self.rates[1], 0.0])
         return Setpoint(LEVEL, self.pos, self.vel, self.acc, self.yaw, self.quat, rates,
                         velocity_body=self.velocity_body,
-                        modes=(OFF, OFF, z, ABS, ABS, VEL, quat))  # fmt: skip
+                        modes=(OFF, OFF, z, ABS, ABS, VEL, quat), thrust=self.thrust)  # fmt: skip
 
 
 def velocity_world(vel: np.ndarray, yawrate_radps: float) -> Setpoint:
@@ -162,11 +174,12 @@ class Commander:
         return True
 
     def notify_setpoint_stop(self, remain_valid_ms: float, t: float) -> None:
-        """Hand priority back to the high-level commander: the priority is relaxed, nothing else
+        """Hand priority back to the high-level commander: the priority is relaxed to the lowest
+        (``COMMANDER_PRIORITY_LOWEST``, the high-level commander's), nothing else
         (``remain_valid_ms`` is ignored, as since firmware 2022.01)."""
         pos, vel, yaw = self.last_state
         self.planner.tell_state(pos, vel, yaw)
-        self.priority = PRIO_DISABLE
+        self.priority = PRIO_LOWEST
 
     def tell_state(self, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
         """The latest state estimate (used by the planner when it is not flying)."""

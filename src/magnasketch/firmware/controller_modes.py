@@ -11,12 +11,18 @@ PID (``controllerPid``):
   PIDs, velocity axes take the setpoint velocity (world frame, rotated into the yaw-aligned body
   frame, or already body-frame with ``velocity_body``), then the velocity PIDs give roll, pitch and
   thrust (:class:`magnasketch.firmware.pid.PositionController`);
-- if x or y is off, roll and pitch are the setpoint's attitude (deg; level-out: 0).
+- if x or y is off, roll and pitch are the setpoint's attitude (deg; level-out: 0);
+- if z is off (RPYT, manual, CPPM), the thrust is the setpoint's (PWM; 0: motors off, and the
+  firmware resets the PIDs);
+- roll / pitch in velocity mode (rate mode of RPYT, manual, CPPM): the rate loop's desired rate
+  is the setpoint's attitude rate (deg/s, legacy pitch) instead of the attitude PID's output.
 
 Mellinger (``controllerMellinger``): x/y absolute -> full position/velocity/acceleration control
 with the setpoint's yaw (velocity mode: the current yaw plus rate x 2 ms); any other combination
--> "hover using the received z setpoint": no x/y force, current yaw, z from the setpoint's z
-position and velocity (its acceleration unused). The attitude rates feed the rate error. A
+-> roll and pitch absolute with z off -> "manual mode, no assist": the desired rotation is the
+setpoint's roll, pitch and yaw, the thrust the setpoint's; any other combination -> "hover
+using the received z setpoint": no x/y force, current yaw, z from the setpoint's z position and
+velocity (its acceleration unused). With z off the thrust is the setpoint's. The attitude rates feed the rate error. A
 non-finite yaw becomes the current one. Board frame, SI units except where noted.
 """
 
@@ -27,10 +33,15 @@ import math
 import numpy as np
 
 from magnasketch.firmware.commander import ABS, OFF, VEL, Setpoint
-from magnasketch.firmware.pid import PositionController
+from magnasketch.firmware.pid import RATE_PITCH, RATE_ROLL, PositionController
 from magnasketch.model.attitude import yaw_xyzw
 
 MELLINGER_DT_S = 0.002
+MEL_HOVER, MEL_XY_ABS, MEL_MANUAL = 0, 1, 2
+"""The Mellinger branches (``mellinger_step``'s ``mode``)."""
+N_MEL_SP = 17
+"""Mellinger setpoint vector: pos, vel, acc, yaw rad, attitude rates rad/s (13), roll deg,
+legacy pitch deg, thrust PWM, z off (1.0 / 0.0)."""
 
 
 def _cap_deg(a: float) -> float:
@@ -47,11 +58,12 @@ def pid_inputs(
     yaw_rad: float,
     yaw_des_deg: float,
     dt_s: float,
-) -> tuple[float, float, float, float]:
+) -> tuple[float, float, float, float, int, float, float]:
     """One frame of the PID controller's outer part: (thrust PWM, roll deg, legacy pitch deg,
-    desired yaw deg) for the attitude loops. ``yaw_des_deg`` is the previous desired yaw (kept by
-    the caller), ``pos``/``vel``/``yaw_rad`` the state estimate, ``dt_s`` the frame (0.01 s)."""
-    x, y, z, _roll, _pitch, yaw_mode, quat_mode = sp.modes
+    desired yaw deg, rate-mode bits, roll rate deg/s, legacy pitch rate deg/s) for the attitude
+    and rate loops. ``yaw_des_deg`` is the previous desired yaw (kept by the caller),
+    ``pos``/``vel``/``yaw_rad`` the state estimate, ``dt_s`` the frame (0.01 s)."""
+    x, y, z, roll_mode, pitch_mode, yaw_mode, quat_mode = sp.modes
     new = yaw_des_deg
     if yaw_mode == VEL:
         new = yaw_des_deg + math.degrees(sp.rates[2]) * dt_s
@@ -65,16 +77,26 @@ def pid_inputs(
         (sp.pos[0], sp.pos[1], sp.pos[2]), (x == ABS, y == ABS, z == ABS),
         (sp.vel[0], sp.vel[1], sp.vel[2]), pos, vel, yaw_rad, sp.velocity_body,
     )  # fmt: skip
+    if z == OFF:  # manual thrust
+        thrust = sp.thrust
     if x == OFF or y == OFF:  # the setpoint's attitude (level-out: level)
         roll, pitch = sp.attitude_deg
-    return thrust, roll, pitch, yaw_des_deg
+    rate_mode = (RATE_ROLL if roll_mode == VEL else 0) | (RATE_PITCH if pitch_mode == VEL else 0)
+    return (thrust, roll, pitch, yaw_des_deg, rate_mode, math.degrees(sp.rates[0]),
+            math.degrees(sp.rates[1]))  # fmt: skip
 
 
-def mellinger_inputs(sp: Setpoint, yaw_rad: float) -> tuple[np.ndarray, bool]:
-    """The Mellinger controller's setpoint vector (13,: pos, vel, acc, yaw rad, attitude rates
-    rad/s) and whether x/y are position-controlled, from a setpoint and the current yaw (rad)."""
-    x, _y, _z, _roll, _pitch, yaw_mode, quat_mode = sp.modes
+def mellinger_inputs(sp: Setpoint, yaw_rad: float) -> tuple[np.ndarray, int]:
+    """The Mellinger controller's setpoint vector (:data:`N_MEL_SP`) and its branch
+    (``MEL_XY_ABS``, ``MEL_MANUAL``, ``MEL_HOVER``), from a setpoint and the current yaw (rad)."""
+    x, _y, z, roll_mode, pitch_mode, yaw_mode, quat_mode = sp.modes
     xy_abs = x == ABS
+    if xy_abs:
+        branch = MEL_XY_ABS
+    elif roll_mode == ABS and pitch_mode == ABS and z == OFF:
+        branch = MEL_MANUAL
+    else:
+        branch = MEL_HOVER
     if yaw_mode == VEL:
         yaw = yaw_rad + float(sp.rates[2]) * MELLINGER_DT_S
     elif yaw_mode == ABS:
@@ -85,10 +107,13 @@ def mellinger_inputs(sp: Setpoint, yaw_rad: float) -> tuple[np.ndarray, bool]:
         yaw = 0.0
     if not math.isfinite(yaw):
         yaw = yaw_rad
-    out = np.zeros(13)
+    out = np.zeros(N_MEL_SP)
     out[0:3] = sp.pos
     out[3:6] = sp.vel
     out[6:9] = sp.acc if xy_abs else 0.0
     out[9] = yaw
     out[10:13] = sp.rates
-    return out, xy_abs
+    out[13], out[14] = sp.attitude_deg
+    out[15] = sp.thrust
+    out[16] = 1.0 if z == OFF else 0.0
+    return out, branch

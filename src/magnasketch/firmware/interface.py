@@ -11,9 +11,11 @@ supervisor, parameter table and controllers). Setpoints and high-level commands 
 simulated radio (:class:`magnasketch.sim.transport.Radio`) and take effect when they arrive;
 supervisor requests and parameters act at once. Board frame, SI units.
 
-Beyond the contract, :class:`RadioInterface` takes any decoded setpoint (``setpoint``) and any
-high-level command (``hl_command``: trajectories, definitions, group mask, "with velocity"
-variants, linear go_to, spiral); the CRTP server uses them where a vehicle has them.
+The contract includes the generic calls: any decoded setpoint (``setpoint``: velocity, hover,
+z-distance, alt-hold, RPYT, manual, CPPM, as :mod:`magnasketch.firmware.commander` builds them)
+and any high-level command (``hl_command``: trajectories, "with velocity" variants, linear go_to,
+spiral) run on the vehicle's ``high_level`` commander (trajectory memory, definitions, group
+mask), so the CRTP server calls them on every vehicle without probing.
 
 High-level commands return 0, or ``errno.EBUSY`` when the supervisor does not let the motors run
 (not armed with ``sim.motors_require_arming``, or locked): the firmware then refuses every
@@ -33,18 +35,7 @@ import numpy as np
 from magnasketch.firmware.commander import FULL_STATE, NULL, POSITION, Commander, Setpoint
 from magnasketch.firmware.hl_planner import FLYING, LANDING
 from magnasketch.firmware.params import ParamTable, mellinger_gains_from
-from magnasketch.firmware.pid import (
-    G_ATT_KI,
-    G_ATT_KP,
-    G_RATE_KD,
-    G_RATE_KI,
-    G_RATE_KP,
-    G_YAW_KD,
-    G_YAW_KI,
-    G_YAW_KP,
-    G_YRATE_KI,
-    G_YRATE_KP,
-)
+from magnasketch.firmware.pid import ATT_PARAM, K_D, K_FF, K_I, K_P, gain
 from magnasketch.firmware.supervisor import HL_ACTIVE, HL_DISABLED, HL_FINISHED, Supervisor
 
 if TYPE_CHECKING:
@@ -69,6 +60,8 @@ class Vehicle(Protocol):
     """How it is: starts with "crashed" after a crash, "landed" where the vehicle tells."""
     param_table: ParamTable
     """The firmware parameters: values, defaults and stored values (write with set_param)."""
+    high_level: HighLevelCommander
+    """The high-level commander: trajectory memory, definitions, group mask, its planner."""
 
     @property
     def t(self) -> float:
@@ -87,6 +80,9 @@ class Vehicle(Protocol):
 
     def setpoint_stop(self) -> None:
         """Motors off now."""
+
+    def setpoint(self, sp: Setpoint) -> None:
+        """Any streamed low-level setpoint, decoded (board frame, per-axis modes)."""
 
     def notify_setpoint_stop(self, remain_valid_ms: float = 0.0) -> None:
         """Streaming ends: priority goes back to the high-level commander."""
@@ -107,6 +103,9 @@ class Vehicle(Protocol):
 
     def hl_stop(self) -> int:
         """High-level stop: motors off where the high-level commander has the priority."""
+
+    def hl_command(self, fn: Callable[[HighLevelCommander, float], object]) -> int:
+        """Run ``fn(high_level, t)`` when the command arrives; 0, or ``EBUSY`` when blocked."""
 
     # ----- supervisor -----
     def arm(self, do_arm: bool) -> bool:
@@ -171,6 +170,11 @@ class RadioInterface:
 
     def _reset_controllers(self) -> None:  # provided by the vehicle
         raise NotImplementedError
+
+    @property
+    def high_level(self) -> HighLevelCommander:
+        """The high-level commander (trajectory memory, definitions, group mask)."""
+        return self.commander.hl
 
     # ----- low-level setpoints -----
     def _send(self, fn: Callable[[], object], streamed: bool = False) -> None:
@@ -320,9 +324,9 @@ class RadioInterface:
         """Make the controllers use the parameter table: ``stabilizer.controller``, the position
         and velocity PIDs (``posCtlPid.*``, ``velCtlPid.*``: gains, thrust base and minimum, tilt
         and velocity limits), the attitude and rate PIDs (``pid_attitude.*``, ``pid_rate.*``) and
-        the Mellinger gains (``ctrlMel.*``). The simulator's attitude and rate loops have one
-        roll/pitch gain set: they run with the mean of the ``roll_*`` and ``pitch_*`` gains (equal
-        unless a script sets them apart), without the feed-forward (``kff``, default 0)."""
+        the Mellinger gains (``ctrlMel.*``). Roll, pitch and yaw of the attitude and of the rate
+        loop are six PIDs with their own kp, ki, kd and kff, as in ``attitude_pid_controller.c``;
+        the high-level commander's defaults (``hlCommander.vtoff`` / ``vland`` / ``groupmask``)."""
         values = self.param_table.values
         by_id = {i: name for name, i in CONTROLLERS.items()} | {CONTROLLER_AUTO: "pid"}
         self.controller = by_id[int(values["stabilizer.controller"])]
@@ -340,14 +344,12 @@ class RadioInterface:
         pid.px.output_limit = values["posCtlPid.xVelMax"] * 1.1
         pid.py.output_limit = values["posCtlPid.yVelMax"] * 1.1
         pid.pz.output_limit = max(values["posCtlPid.zVelMax"], 0.5) * 1.1
-        g = self.att_gains
-
-        def rp(key: str) -> float:  # roll and pitch share the simulator's gain: their mean
-            return 0.5 * (values[key % "roll"] + values[key % "pitch"])
-
-        g[G_ATT_KP], g[G_ATT_KI] = rp("pid_attitude.%s_kp"), rp("pid_attitude.%s_ki")
-        g[G_YAW_KP], g[G_YAW_KI], g[G_YAW_KD] = (values[f"pid_attitude.yaw_k{k}"] for k in "pid")
-        g[G_RATE_KP], g[G_RATE_KI] = rp("pid_rate.%s_kp"), rp("pid_rate.%s_ki")
-        g[G_RATE_KD] = rp("pid_rate.%s_kd")
-        g[G_YRATE_KP], g[G_YRATE_KI] = values["pid_rate.yaw_kp"], values["pid_rate.yaw_ki"]
+        g = self.att_gains  # each of the six attitude / rate PIDs has its own gains
+        for i, prefix in enumerate(ATT_PARAM):
+            for k, suffix in ((K_P, "kp"), (K_I, "ki"), (K_D, "kd"), (K_FF, "kff")):
+                g[gain(i, k)] = values[f"{prefix}_{suffix}"]
         self.mel_gains[:] = mellinger_gains_from(values)
+        hl = self.commander.hl
+        hl.takeoff_velocity = values["hlCommander.vtoff"]
+        hl.landing_velocity = values["hlCommander.vland"]
+        hl.group_mask = int(values["hlCommander.groupmask"])

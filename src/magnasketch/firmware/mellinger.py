@@ -55,10 +55,14 @@ def _clamp(v, lo, hi):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def mellinger_step(g, s, q, gyro, sp, est, xy_abs, dt):  # type: ignore[no-untyped-def]
-    """One step. ``q`` (4,) scalar-first attitude; ``gyro`` (3,) rad/s body; ``sp`` (13,): pos,
-    vel, acc (world), yaw (rad), body rates (rad/s); ``est`` (6,): position, velocity estimate.
-    Returns (thrust PWM, roll, pitch, yaw) as firmware ``control_t`` values."""
+def mellinger_step(g, s, q, gyro, sp, est, branch, dt):  # type: ignore[no-untyped-def]
+    """One step. ``q`` (4,) scalar-first attitude; ``gyro`` (3,) rad/s body; ``sp`` (17,): pos,
+    vel, acc (world), yaw (rad), body rates (rad/s), roll (deg), legacy pitch (deg), thrust
+    (PWM), z off (1.0); ``est`` (6,): position, velocity estimate; ``branch`` 1: x/y position
+    control, 2: "manual mode, no assist" (the setpoint's attitude), 0: hover on z (the firmware's
+    unknown combination; see :mod:`magnasketch.firmware.controller_modes`). Returns (thrust PWM,
+    roll, pitch, yaw) as firmware ``control_t`` values; with z off the thrust is the
+    setpoint's."""
     ex = sp[0] - est[0]
     ey = sp[1] - est[1]
     ez = sp[2] - est[2]
@@ -80,7 +84,7 @@ def mellinger_step(g, s, q, gyro, sp, est, xy_abs, dt):  # type: ignore[no-untyp
     r20 = 2 * (x * z - w * y)
     r21 = 2 * (y * z + w * x)
     r22 = 1 - 2 * (x * x + y * y)
-    if xy_abs:
+    if branch == 1:
         tx = m * sp[6] + g[KP_XY] * ex + g[KD_XY] * evx + g[KI_XY] * s[S_IX]
         ty = m * sp[7] + g[KP_XY] * ey + g[KD_XY] * evy + g[KI_XY] * s[S_IY]
         yaw = sp[9]
@@ -88,20 +92,41 @@ def mellinger_step(g, s, q, gyro, sp, est, xy_abs, dt):  # type: ignore[no-untyp
         tx = 0.0
         ty = 0.0
         yaw = math.atan2(r10, r00)
-    tz = m * (sp[8] + GRAVITY) + g[KP_Z] * ez + g[KD_Z] * evz + g[KI_Z] * s[S_IZ]
+    if branch == 1:
+        tz = m * (sp[8] + GRAVITY) + g[KP_Z] * ez + g[KD_Z] * evz + g[KI_Z] * s[S_IZ]
+    else:
+        tz = m * GRAVITY + g[KP_Z] * ez + g[KD_Z] * evz + g[KI_Z] * s[S_IZ]
     thrust_n = tx * r02 + ty * r12 + tz * r22
-    nrm = math.sqrt(tx * tx + ty * ty + tz * tz) + 1e-12
-    zd0, zd1, zd2 = tx / nrm, ty / nrm, tz / nrm
-    xc0, xc1 = math.cos(yaw), math.sin(yaw)
-    # yd = normalize(zd x xc), xd = yd x zd
-    yd0 = -zd2 * xc1
-    yd1 = zd2 * xc0
-    yd2 = zd0 * xc1 - zd1 * xc0
-    n = math.sqrt(yd0 * yd0 + yd1 * yd1 + yd2 * yd2) + 1e-12
-    yd0, yd1, yd2 = yd0 / n, yd1 / n, yd2 / n
-    xd0 = yd1 * zd2 - yd2 * zd1
-    xd1 = yd2 * zd0 - yd0 * zd2
-    xd2 = yd0 * zd1 - yd1 * zd0
+    if branch == 2:  # the desired rotation: roll, pitch (standard sign), yaw; ZYX
+        cr, sr = math.cos(math.radians(sp[13]) / 2), math.sin(math.radians(sp[13]) / 2)
+        cp, sp_ = math.cos(-math.radians(sp[14]) / 2), math.sin(-math.radians(sp[14]) / 2)
+        cy, sy = math.cos(sp[9] / 2), math.sin(sp[9] / 2)
+        qw = cr * cp * cy + sr * sp_ * sy
+        qx = sr * cp * cy - cr * sp_ * sy
+        qy = cr * sp_ * cy + sr * cp * sy
+        qz = cr * cp * sy - sr * sp_ * cy
+        xd0 = 1 - 2 * (qy * qy + qz * qz)
+        xd1 = 2 * (qx * qy + qw * qz)
+        xd2 = 2 * (qx * qz - qw * qy)
+        yd0 = 2 * (qx * qy - qw * qz)
+        yd1 = 1 - 2 * (qx * qx + qz * qz)
+        yd2 = 2 * (qy * qz + qw * qx)
+        zd0 = 2 * (qx * qz + qw * qy)
+        zd1 = 2 * (qy * qz - qw * qx)
+        zd2 = 1 - 2 * (qx * qx + qy * qy)
+    else:
+        nrm = math.sqrt(tx * tx + ty * ty + tz * tz) + 1e-12
+        zd0, zd1, zd2 = tx / nrm, ty / nrm, tz / nrm
+        xc0, xc1 = math.cos(yaw), math.sin(yaw)
+        # yd = normalize(zd x xc), xd = yd x zd
+        yd0 = -zd2 * xc1
+        yd1 = zd2 * xc0
+        yd2 = zd0 * xc1 - zd1 * xc0
+        n = math.sqrt(yd0 * yd0 + yd1 * yd1 + yd2 * yd2) + 1e-12
+        yd0, yd1, yd2 = yd0 / n, yd1 / n, yd2 / n
+        xd0 = yd1 * zd2 - yd2 * zd1
+        xd1 = yd2 * zd0 - yd0 * zd2
+        xd2 = yd0 * zd1 - yd1 * zd0
     rd = np.empty((3, 3))
     rd[0, 0], rd[1, 0], rd[2, 0] = xd0, xd1, xd2
     rd[0, 1], rd[1, 1], rd[2, 1] = yd0, yd1, yd2
@@ -128,7 +153,7 @@ def mellinger_step(g, s, q, gyro, sp, est, xy_abs, dt):  # type: ignore[no-untyp
     mx = -g[KR_XY] * erx + g[KW_XY] * ewx + g[KIM_XY] * s[S_IMX] + g[KDW_RP] * dex
     my = -g[KR_XY] * ery + g[KW_XY] * ewy + g[KIM_XY] * s[S_IMY] + g[KDW_RP] * dey
     mz = -g[KR_Z] * erz + g[KW_Z] * ewz + g[KIM_Z] * s[S_IMZ]
-    thrust = g[MASS_THRUST] * thrust_n
+    thrust = sp[15] if sp[16] > 0.5 else g[MASS_THRUST] * thrust_n
     if thrust <= 0:
         return 0.0, 0.0, 0.0, 0.0
     return (

@@ -179,37 +179,59 @@ class PositionController:
 
 
 # --- attitude / rate loops (numba) -------------------------------------------------------------
-# gains vector layout (see attitude_gains)
-G_ATT_KP, G_ATT_KI, G_ATT_ILIM = 0, 1, 2
-G_YAW_KP, G_YAW_KI, G_YAW_KD, G_YAW_ILIM = 3, 4, 5, 6
-G_RATE_KP, G_RATE_KI, G_RATE_KD, G_RATE_ILIM = 7, 8, 9, 10
-G_YRATE_KP, G_YRATE_KI, G_YRATE_ILIM = 11, 12, 13
-N_ATT_GAINS = 14
+# six PIDs (the firmware's pidRoll, pidPitch, pidYaw of the attitude loop, pidRollRate,
+# pidPitchRate, pidYawRate of the rate loop), each with its own gains: PID index * N_PID_GAINS + k
+PID_ROLL, PID_PITCH, PID_YAW, PID_ROLL_RATE, PID_PITCH_RATE, PID_YAW_RATE = range(6)
+K_P, K_I, K_D, K_FF, K_ILIM = range(5)
+N_PID_GAINS = 5
+N_ATT_GAINS = 6 * N_PID_GAINS
+ATT_PARAM = ("pid_attitude.roll", "pid_attitude.pitch", "pid_attitude.yaw",
+             "pid_rate.roll", "pid_rate.pitch", "pid_rate.yaw")  # fmt: skip
+"""The parameter prefix of each PID (``<prefix>_kp``, ``_ki``, ``_kd``, ``_kff``)."""
 # state vector layout: integrals and previous measurements of the 6 attitude/rate PIDs
 S_INTEG = 0  # 6 values: roll, pitch, yaw attitude; roll, pitch, yaw rate
 S_PREV = 6  # 6 values
 N_ATT_STATE = 12
+RATE_ROLL, RATE_PITCH = 1, 2
+"""Bits of ``rate_mode``: roll / pitch in velocity (rate) mode, the setpoint's rate replaces the
+attitude PID's output (``controller_pid.c``)."""
+
+
+def gain(pid: int, k: int) -> int:
+    """Index of gain ``k`` (K_P, K_I, K_D, K_FF, K_ILIM) of PID ``pid`` in the gains vector."""
+    return pid * N_PID_GAINS + k
 
 
 def attitude_gains(cfg: SimConfig) -> np.ndarray:
-    """The attitude/rate PID gains as the flat vector the numba loop reads."""
+    """The attitude/rate PID gains as the flat vector the numba loop reads (roll and pitch start
+    from the config's one roll/pitch set; ``pid_attitude.*`` / ``pid_rate.*`` writes set each)."""
     g = np.zeros(N_ATT_GAINS)
-    g[G_ATT_KP], g[G_ATT_KI], g[G_ATT_ILIM] = cfg.pid_att_rp
-    g[G_YAW_KP], g[G_YAW_KI], g[G_YAW_KD], g[G_YAW_ILIM] = cfg.pid_att_yaw
-    g[G_RATE_KP], g[G_RATE_KI], g[G_RATE_KD], g[G_RATE_ILIM] = cfg.pid_rate_rp
-    g[G_YRATE_KP], g[G_YRATE_KI], g[G_YRATE_ILIM] = cfg.pid_rate_yaw
+    kp, ki, ilim = cfg.pid_att_rp
+    for pid in (PID_ROLL, PID_PITCH):
+        g[gain(pid, K_P)], g[gain(pid, K_I)], g[gain(pid, K_ILIM)] = kp, ki, ilim
+    g[gain(PID_YAW, K_P)], g[gain(PID_YAW, K_I)], g[gain(PID_YAW, K_D)] = cfg.pid_att_yaw[:3]
+    g[gain(PID_YAW, K_ILIM)] = cfg.pid_att_yaw[3]
+    kp, ki, kd, ilim = cfg.pid_rate_rp
+    for pid in (PID_ROLL_RATE, PID_PITCH_RATE):
+        g[gain(pid, K_P)], g[gain(pid, K_I)], g[gain(pid, K_D)] = kp, ki, kd
+        g[gain(pid, K_ILIM)] = ilim
+    g[gain(PID_YAW_RATE, K_P)], g[gain(PID_YAW_RATE, K_I)] = cfg.pid_rate_yaw[:2]
+    g[gain(PID_YAW_RATE, K_ILIM)] = cfg.pid_rate_yaw[2]
     return g
 
 
 @njit(cache=True)
-def _pid(s, i, kp, ki, kd, ilim, error, measured, dt):  # type: ignore[no-untyped-def]
+def _pid(g, s, i, desired, error, measured, dt):  # type: ignore[no-untyped-def]
+    """PID ``i``: P on the error, D on -d(measured)/dt, I clamped, feed-forward on desired."""
+    b = i * N_PID_GAINS
     deriv = -(measured - s[S_PREV + i]) / dt
     integ = s[S_INTEG + i] + error * dt
+    ilim = g[b + K_ILIM]
     if ilim != 0.0:
         integ = min(max(integ, -ilim), ilim)
     s[S_INTEG + i] = integ
     s[S_PREV + i] = measured
-    return kp * error + kd * deriv + ki * integ
+    return g[b + K_P] * error + g[b + K_D] * deriv + g[b + K_I] * integ + g[b + K_FF] * desired
 
 
 @njit(cache=True)
@@ -223,10 +245,13 @@ def _sat16(v):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def attitude_rate_step(  # type: ignore[no-untyped-def]
-    g, s, euler_deg, gyro_dps, roll_d, pitch_d, yaw_d, dt
-):
+    g, s, euler_deg, gyro_dps, roll_d, pitch_d, yaw_d, dt, rate_mode=0, roll_rate_d=0.0,
+    pitch_rate_d=0.0,
+):  # fmt: skip
     """One 500 Hz attitude + rate step. ``euler_deg`` (roll, legacy pitch, yaw) and ``gyro_dps``
-    (body x, y, z in deg/s, standard signs). Returns (roll, pitch, yaw) actuator commands as the
+    (body x, y, z in deg/s, standard signs). ``rate_mode`` (bits RATE_ROLL, RATE_PITCH): that
+    axis's desired rate is the setpoint's (``roll_rate_d``, ``pitch_rate_d``, deg/s, legacy
+    pitch) instead of the attitude PID's. Returns (roll, pitch, yaw) actuator commands as the
     firmware's ``control_t`` (int16 range, yaw already negated)."""
     e_r = roll_d - euler_deg[0]
     e_p = pitch_d - euler_deg[1]
@@ -235,12 +260,15 @@ def attitude_rate_step(  # type: ignore[no-untyped-def]
         e_y -= 360.0
     while e_y < -180.0:
         e_y += 360.0
-    rr = _pid(s, 0, g[G_ATT_KP], g[G_ATT_KI], 0.0, g[G_ATT_ILIM], e_r, euler_deg[0], dt)
-    pr = _pid(s, 1, g[G_ATT_KP], g[G_ATT_KI], 0.0, g[G_ATT_ILIM], e_p, euler_deg[1], dt)
-    yr = _pid(s, 2, g[G_YAW_KP], g[G_YAW_KI], g[G_YAW_KD], g[G_YAW_ILIM], e_y, euler_deg[2], dt)
+    rr = _pid(g, s, PID_ROLL, roll_d, e_r, euler_deg[0], dt)
+    pr = _pid(g, s, PID_PITCH, pitch_d, e_p, euler_deg[1], dt)
+    yr = _pid(g, s, PID_YAW, yaw_d, e_y, euler_deg[2], dt)
+    if rate_mode & RATE_ROLL:
+        rr = roll_rate_d
+    if rate_mode & RATE_PITCH:
+        pr = pitch_rate_d
     wr, wp, wy = gyro_dps[0], -gyro_dps[1], gyro_dps[2]
-    kp, ki, kd, il = g[G_RATE_KP], g[G_RATE_KI], g[G_RATE_KD], g[G_RATE_ILIM]
-    cr = _sat16(_pid(s, 3, kp, ki, kd, il, rr - wr, wr, dt))
-    cp = _sat16(_pid(s, 4, kp, ki, kd, il, pr - wp, wp, dt))
-    cy = _sat16(_pid(s, 5, g[G_YRATE_KP], g[G_YRATE_KI], 0.0, g[G_YRATE_ILIM], yr - wy, wy, dt))
+    cr = _sat16(_pid(g, s, PID_ROLL_RATE, rr, rr - wr, wr, dt))
+    cp = _sat16(_pid(g, s, PID_PITCH_RATE, pr, pr - wp, wp, dt))
+    cy = _sat16(_pid(g, s, PID_YAW_RATE, yr, yr - wy, wy, dt))
     return cr, cp, -cy

@@ -23,10 +23,11 @@ from magnasketch.model.params import GRAV, KT, MASS
 MODE_OFF, MODE_PID, MODE_MELLINGER = 0, 1, 2
 # command vector layout (set by the Python side every 10 ms)
 C_ROLL, C_PITCH, C_YAW, C_THRUST = 0, 1, 2, 3  # PID: desired legacy angles (deg), thrust PWM
-C_SP = 4  # Mellinger: 13 values (pos, vel, acc, yaw rad, rates rad/s)
-C_EST = 17  # Mellinger: 6 values (position, velocity estimate)
-C_XYABS = 23  # Mellinger: 1 if x/y are position-controlled
-N_CMD = 24
+C_SP = 4  # Mellinger: 17 values (controller_modes.N_MEL_SP: pos, vel, acc, yaw, rates, ...)
+C_EST = 21  # Mellinger: 6 values (position, velocity estimate)
+C_XYABS = 27  # Mellinger: its branch (controller_modes.MEL_*; 1: x/y position-controlled)
+C_RATE_MODE, C_RATE_ROLL, C_RATE_PITCH = 28, 29, 30  # PID: rate-mode bits, rates (deg/s)
+N_CMD = 31
 # output per tick
 O_TIPX, O_TIPY, O_GAP, O_NORMAL = 0, 1, 2, 3
 N_OUT = 4
@@ -108,13 +109,20 @@ def run_ticks(  # type: ignore[no-untyped-def]
                     eul = euler_legacy_deg(q_est)
                     cr, cp, cy = attitude_rate_step(
                         att_gains, att_state, eul, gyro * (180.0 / math.pi),
-                        cmd[C_ROLL], cmd[C_PITCH], cmd[C_YAW], dt_att,
+                        cmd[C_ROLL], cmd[C_PITCH], cmd[C_YAW], dt_att, int(cmd[C_RATE_MODE]),
+                        cmd[C_RATE_ROLL], cmd[C_RATE_PITCH],
                     )  # fmt: skip
+                    if thrust <= 0:  # controllerPid: zero thrust reinitialises the PIDs
+                        att_state[:] = 0.0
                 else:
                     thrust, cr, cp, cy = mellinger_step(
-                        mel_gains, mel_state, q_est, gyro, cmd[C_SP : C_SP + 13],
-                        cmd[C_EST : C_EST + 6], cmd[C_XYABS] > 0.5, dt_att,
+                        mel_gains, mel_state, q_est, gyro, cmd[C_SP : C_SP + 17],
+                        cmd[C_EST : C_EST + 6], int(cmd[C_XYABS]), dt_att,
                     )  # fmt: skip
+                    if thrust <= 0:  # controllerMellinger resets itself without thrust
+                        mel_state[:6] = 0.0
+                        mel_state[6] = math.nan
+                        mel_state[7] = math.nan
                 if thrust <= 0:
                     for j in range(4):
                         pwm[j] = 0.0

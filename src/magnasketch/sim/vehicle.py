@@ -69,7 +69,7 @@ from magnasketch.firmware.commander import (
     Commander,
     Setpoint,
 )
-from magnasketch.firmware.controller_modes import mellinger_inputs, pid_inputs
+from magnasketch.firmware.controller_modes import N_MEL_SP, mellinger_inputs, pid_inputs
 from magnasketch.firmware.hl_planner import IDLE
 from magnasketch.firmware.interface import CONTROLLERS, RadioInterface
 from magnasketch.firmware.mellinger import N_MEL_STATE, mellinger_reset
@@ -79,6 +79,9 @@ from magnasketch.firmware.power import hover_pwm, motor_params
 from magnasketch.firmware.stabilizer import (
     C_EST,
     C_PITCH,
+    C_RATE_MODE,
+    C_RATE_PITCH,
+    C_RATE_ROLL,
     C_ROLL,
     C_SP,
     C_THRUST,
@@ -353,19 +356,23 @@ class VirtualCrazyflie(VehicleTelemetry, RadioInterface):
 
     def _pid_frame(self, sp: Setpoint, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
         self.mode = MODE_PID
-        thrust, roll, pitch, self._yaw_des = pid_inputs(
+        thrust, roll, pitch, self._yaw_des, rate_mode, roll_rate, pitch_rate = pid_inputs(
             self.poscon, sp, pos, vel, yaw, self._yaw_des, 1.0 / FRAME_HZ
         )
+        if thrust <= 0:  # zero thrust: the PID starts again, the yaw from where it points
+            self._reset_controllers()
+            self._yaw_des = math.degrees(yaw)
         c = self.cmd
         c[C_ROLL], c[C_PITCH], c[C_YAW], c[C_THRUST] = roll, pitch, self._yaw_des, thrust
+        c[C_RATE_MODE], c[C_RATE_ROLL], c[C_RATE_PITCH] = rate_mode, roll_rate, pitch_rate
 
     def _mellinger_frame(self, sp: Setpoint, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
         self.mode = MODE_MELLINGER
         c = self.cmd
-        c[C_SP : C_SP + 13], xy_abs = mellinger_inputs(sp, yaw)
+        c[C_SP : C_SP + N_MEL_SP], branch = mellinger_inputs(sp, yaw)
         c[C_EST : C_EST + 3] = pos
         c[C_EST + 3 : C_EST + 6] = vel
-        c[C_XYABS] = 1.0 if xy_abs else 0.0
+        c[C_XYABS] = float(branch)
 
     def render_png(self, path: str | Path) -> None:
         """Write the ink on the board as a PNG (see :class:`magnasketch.sim.inkboard.InkBoard`)."""
