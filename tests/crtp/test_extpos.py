@@ -120,3 +120,33 @@ def test_with_the_lighthouse_the_default_sd_barely_moves_it_a_small_one_does(ser
         time.sleep(0.02)
         assert srv.localization.received - n == 31
         np.testing.assert_allclose(_estimate(v), _world_truth(v), atol=0.002)  # mm, quantised
+
+
+def test_ext_pos_and_loc_srv_log_what_was_received(serve) -> None:  # noqa: ANN001
+    """``ext_pos.X/Y/Z`` and ``locSrv.*`` log the last measurement as received (positioning
+    frame); zero before the first, as the firmware's statics."""
+    v = VirtualCrazyflie(load_config("cf21-free"), noise="none")
+    srv = serve(v, board=BOARD)
+    names = ("ext_pos.X", "ext_pos.Y", "ext_pos.Z", "locSrv.x", "locSrv.qz", "locSrv.qw")
+
+    def logged() -> dict[str, float]:
+        lc = LogConfig("loc", 10)
+        for n in names:
+            lc.add_variable(n)
+        with SyncLogger(scf, lc) as logger:
+            for _, d, _ in logger:
+                return d
+        raise AssertionError("no log")
+
+    with SyncCrazyflie(srv.uri, cf=Crazyflie(rw_cache=None)) as scf:
+        assert all(val == 0.0 for val in logged().values())
+        scf.cf.extpos.send_extpos(0.31, -0.12, 0.07)
+        assert srv.wait_for(lambda: srv.localization.received == 1, 2.0)
+        d = logged()
+        assert (d["ext_pos.X"], d["ext_pos.Y"], d["ext_pos.Z"]) == pytest.approx((0.31, -0.12, 0.07))
+        assert d["locSrv.x"] == pytest.approx(0.31) and d["locSrv.qw"] == 0.0  # no pose yet
+        scf.cf.extpos.send_extpose(0.32, -0.12, 0.07, 0.0, 0.0, 0.6, 0.8)
+        assert srv.wait_for(lambda: srv.localization.received == 2, 2.0)
+        d = logged()
+        assert d["locSrv.x"] == pytest.approx(0.32) and d["ext_pos.X"] == pytest.approx(0.31)
+        assert (d["locSrv.qz"], d["locSrv.qw"]) == pytest.approx((0.6, 0.8))

@@ -19,11 +19,11 @@ from magnasketch.firmware.mellinger import (
 )
 from magnasketch.firmware.pid import (
     K_P,
+    N_ATT_STATE,
     PID_PITCH,
     PID_ROLL,
     RATE_PITCH,
     RATE_ROLL,
-    N_ATT_STATE,
     Lpf2p,
     Pid,
     PositionController,

@@ -43,13 +43,8 @@ PM_BATTERY, PM_LOW_POWER = 0, 3
 """``pm.state`` values (``PMStates``): on battery, low power."""
 MODE_DISABLE, MODE_ABS, MODE_VELOCITY = 0, 1, 2
 """``stab_mode_t`` values of ``ctrltarget.mode_*``."""
-SETPOINT_MODES: dict[str, tuple[int, int, int, int, int, int, int]] = {
-    "full_state": (1, 1, 1, 0, 0, 0, 1),
-    "position": (1, 1, 1, 0, 0, 1, 0),
-    "hl": (1, 1, 1, 0, 0, 1, 0),
-    "level": (0, 0, 1, 1, 1, 2, 0),
-}
-"""Setpoint kind -> ``mode_x, mode_y, mode_z, mode_roll, mode_pitch, mode_yaw, mode_quat``."""
+STAB_MODE = {"off": MODE_DISABLE, "abs": MODE_ABS, "vel": MODE_VELOCITY}
+"""A setpoint's mode (:mod:`magnasketch.firmware.commander`) -> its ``stab_mode_t`` value."""
 FIXED: dict[str, float] = {
     "stabilizer.rtStab": 1000.0,  # the stabilizer loop, 1 kHz
     "kalman.rtPred": 100.0, "kalman.rtFinal": 100.0, "kalman.rtUpdate": 100.0,  # PREDICT_RATE
@@ -122,7 +117,7 @@ class Instant:
     @cached_property
     def setpoint(self) -> Any:
         sp = getattr(self.v, "sp", None)
-        return None if sp is None or sp.kind not in SETPOINT_MODES else sp
+        return None if sp is None or sp.is_null else sp
 
     def param(self, name: str, default: float = 0.0) -> float:
         try:
@@ -194,16 +189,19 @@ def _ctrltarget(i: Instant, group: str = "ctrltarget", scale: float = 1.0) -> di
     if sp is None:
         return {}
     b = i.board
-    vals = {"": b.pos_to_world(sp.pos), "v": b.vec_to_world(sp.vel, at_board=sp.pos),
+    vel = sp.vel if sp.velocity_body else b.vec_to_world(sp.vel, at_board=sp.pos)  # hover: body
+    vals = {"": b.pos_to_world(sp.pos), "v": vel,
             "a": b.vec_to_world(sp.acc, at_board=sp.pos)}  # fmt: skip
     out = {f"{group}.{k}{a}": scale * float(c) for k, vec in vals.items()
            for a, c in zip("xyz", vec, strict=True)}  # fmt: skip
     if group == "ctrltarget":
-        modes = SETPOINT_MODES[sp.kind]
         names = ("x", "y", "z", "roll", "pitch", "yaw", "quat")
-        out |= {f"ctrltarget.mode_{n}": float(m) for n, m in zip(names, modes, strict=True)}
-        if sp.kind == "full_state":  # the firmware logs the yaw rate setpoint as "yaw" (deg/s)
-            out["ctrltarget.yaw"] = math.degrees(float(sp.rates[2]))
+        out |= {f"ctrltarget.mode_{n}": float(STAB_MODE[m])
+                for n, m in zip(names, sp.modes, strict=True)}  # fmt: skip
+        # attitude (deg, legacy pitch), the yaw *rate* setpoint as "yaw" (deg/s), thrust (PWM)
+        out |= {"ctrltarget.roll": sp.attitude_deg[0], "ctrltarget.pitch": sp.attitude_deg[1],
+                "ctrltarget.yaw": math.degrees(float(sp.rates[2])),
+                "ctrltarget.thrust": sp.thrust}  # fmt: skip
     return out
 
 
@@ -322,16 +320,29 @@ GROUPS: dict[str, Callable[[Instant], dict[str, float]]] = {
 
 
 def log_values(
-    vehicle: Vehicle, board: BoardPose, airborne: bool, names: Iterable[str]
+    vehicle: Vehicle,
+    board: BoardPose,
+    airborne: bool,
+    names: Iterable[str],
+    extra: dict[str, Callable[[], dict[str, float]]] | None = None,
 ) -> dict[str, float]:
-    """The current value of each log variable in ``names`` (world frame, the firmware's units)."""
+    """The current value of each log variable in ``names`` (world frame, the firmware's units).
+    ``extra``: group -> function for groups the server's services hold (localization)."""
     inst = Instant(vehicle, board, airborne)
     got: dict[str, float] = {}
-    done: set[Callable[[Instant], dict[str, float]]] = set()
+    done: set[Callable[..., dict[str, float]]] = set()
     out: dict[str, float] = {}
     for name in names:
         if name not in got:
-            fn = GROUPS.get(name.split(".", 1)[0])
+            group = name.split(".", 1)[0]
+            if extra is not None and group in extra:
+                fn_extra = extra[group]
+                if fn_extra not in done:
+                    done.add(fn_extra)
+                    got.update(fn_extra())
+                out[name] = float(got.get(name, 0.0))
+                continue
+            fn = GROUPS.get(group)
             if fn is not None and fn not in done:
                 done.add(fn)
                 got.update(fn(inst))

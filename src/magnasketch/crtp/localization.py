@@ -181,6 +181,7 @@ class LocalizationService:
     def __init__(self, srv: VirtualCrazyflieServer) -> None:
         self.srv = srv
         self.received = 0
+        self.clear_logs()
         v = srv.vehicle
         est = getattr(v, "estimator", None)
         if est is not None and hasattr(est, "update") and not isinstance(est, FusedEstimator):
@@ -197,10 +198,25 @@ class LocalizationService:
         elif ch == EXT_POSITION_PACKED:
             for i in range(len(data) // 7):
                 pid, x, y, z = struct.unpack("<Bhhh", data[7 * i : 7 * i + 7])
+                self.ext_pos[:] = (x / 1000.0, y / 1000.0, z / 1000.0)
                 if pid == MY_ID:
                     self._position((x / 1000.0, y / 1000.0, z / 1000.0))
         elif ch == GENERIC and data:
             self._generic(data[0], data)
+
+    def clear_logs(self) -> None:
+        """What a boot leaves in the logged measurements: zeros."""
+        self.ext_pos = np.zeros(3)  # ext_pos.X/Y/Z: the last position (own or a peer's)
+        self.ext_pose = np.zeros(7)  # locSrv.x, y, z, qx, qy, qz, qw: the drone's own
+        self.tick_ms = 0  # locSrvZ.tick: when the last own measurement came (ms, uint16)
+
+    def log_values(self) -> dict[str, float]:
+        """``ext_pos.*``, ``locSrv.*`` and ``locSrvZ.tick`` as the firmware logs them: the last
+        measurements as received (positioning frame, m; zero before the first)."""
+        out = {f"ext_pos.{a}": float(v) for a, v in zip("XYZ", self.ext_pos, strict=True)}
+        names = ("x", "y", "z", "qx", "qy", "qz", "qw")
+        out |= {f"locSrv.{n}": float(v) for n, v in zip(names, self.ext_pose, strict=True)}
+        return out | {"locSrvZ.tick": float(self.tick_ms)}
 
     def _generic(self, kind: int, data: bytes) -> None:
         sup = self.srv.sup_port
@@ -218,12 +234,21 @@ class LocalizationService:
                 pid, x, y, z, q = struct.unpack("<BhhhI", data[1 + 11 * i : 12 + 11 * i])
                 if pid == MY_ID:
                     self._position((x / 1000.0, y / 1000.0, z / 1000.0), decompress_quat(q))
+                else:  # a peer's position (peer localization, not modelled) shows in ext_pos
+                    self.ext_pos[:] = (x / 1000.0, y / 1000.0, z / 1000.0)
         elif kind == LH_PERSIST_DATA and len(data) >= 5:
             self.srv.send(PORT_LOCALIZATION, GENERIC, bytes([LH_PERSIST_DATA, 1]))
 
     def _position(self, pos_world: tuple[float, ...], quat_xyzw: np.ndarray | None = None) -> None:
-        """A measurement in the positioning frame: to the board frame, into the filter."""
+        """A measurement in the positioning frame: logged as received (``ext_pos``, ``locSrv``),
+        then to the board frame, into the filter."""
         p = np.array(pos_world, float)
+        if quat_xyzw is None:
+            self.ext_pos[:] = p
+            self.ext_pose[0:3] = p
+        else:
+            self.ext_pose[0:3], self.ext_pose[3:7] = p, quat_xyzw
+        self.tick_ms = int(self.srv.sim_time() * 1000.0) & 0xFFFF
         if not np.all(np.isfinite(p)) or (quat_xyzw is not None
                                           and not np.all(np.isfinite(quat_xyzw))):  # fmt: skip
             return  # the firmware would fuse NaN and lose its estimate; refused here

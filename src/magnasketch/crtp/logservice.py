@@ -120,7 +120,9 @@ class LogService:
             if not due:
                 return
             names = {LOG_VARS[idx][0] for _, b in due for idx, _ in b.vars}
-            values = log_values(srv.vehicle, srv.board, srv.airborne(), names)
+            loc = srv.localization.log_values
+            values = log_values(srv.vehicle, srv.board, srv.airborne(), names,
+                                {"ext_pos": loc, "locSrv": loc, "locSrvZ": loc})  # fmt: skip
             client = srv._client  # the blocks belong to this client, even if another connects now
             for bid, b in due:
                 if t - b.next_s > MAX_CATCH_UP * b.period_s:

@@ -421,4 +421,5 @@ class VirtualCrazyflieServer:
         with self._lock:
             self.vehicle.reboot()
             self.log.blocks.clear()
+            self.localization.clear_logs()
             self.power = ON
