@@ -271,7 +271,7 @@ class KinematicStandIn:
         if self._prio == "ll":
             if self._ll_valid_until is not None and self.t >= self._ll_valid_until:
                 self._prio = "hl"
-                if self._seg is None:
+                if self._seg is None and self.high_level.planner.state == IDLE:
                     self._motors_off()  # a high-level commander with no plan stops the motors
                     return None
             else:

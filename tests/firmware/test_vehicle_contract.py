@@ -9,6 +9,7 @@ import pytest
 from standin import KinematicStandIn
 
 from magnasketch.config import load_config
+from magnasketch.firmware import commander as fc
 from magnasketch.firmware.interface import Vehicle
 from magnasketch.firmware.supervisor import CAN_FLY, HL_ACTIVE, IS_FLYING
 from magnasketch.sim.vehicle import VirtualCrazyflie
@@ -38,3 +39,22 @@ def test_the_stand_in_reports_a_ready_drone_and_its_plan() -> None:
     assert v.supervisor_info() & IS_FLYING and v.supervisor_info() & HL_ACTIVE
     v.emergency_stop()
     assert v.crashed and not v.crash_recovery()
+
+
+def test_the_stand_in_flies_generic_setpoints_and_high_level_commands() -> None:
+    """``setpoint`` and ``hl_command`` are in the contract: the stand-in flies a velocity
+    setpoint's axes and a spiral of the firmware's high-level commander."""
+    v = KinematicStandIn(load_config(), noise="none")
+    for _ in range(100):  # 1 s of 0.1 m/s along x, z held at 0.2 m (hover: body-frame x/y)
+        v.setpoint(fc.hover(0.1, 0.0, 0.0, 0.2))
+        v.advance(0.01)
+    assert v.true_state()[0] == pytest.approx(0.1, abs=0.03)
+    assert v.true_state()[2] == pytest.approx(0.2, abs=0.01)
+    v.notify_setpoint_stop()
+    x0 = v.true_state()[0:3].copy()
+    assert v.hl_command(lambda hl, t: hl.planner.go_to(x0 + [0.0, 0.1, 0.0], 0.0, 1.0, t)) == 0
+    assert v.supervisor_info() & HL_ACTIVE
+    v.advance(1.5)
+    assert v.true_state()[1] == pytest.approx(x0[1] + 0.1, abs=0.005)
+    v.setpoint(fc.Setpoint(fc.RPYT, thrust=0.0))  # an RPYT zero: motors off
+    assert not v.motors().any()
