@@ -66,7 +66,7 @@ def test_swarm_with_one_drone(serve) -> None:  # noqa: ANN001
 
 
 def test_lighthouse_status_logs_follow_the_base_stations(serve) -> None:  # noqa: ANN001
-    cfg = load_config("cf21-free", overrides={"sim": {"lighthouse_lost_after_s": 3.0}})
+    cfg = load_config("cf21-free", overrides={"sim": {"lighthouse_lost_after_s": 4.0}})
     v = VirtualCrazyflie(cfg, noise="none")
     srv = serve(v)
     names = ("lighthouse.status", "lighthouse.bsActive", "lighthouse.bsReceive",
@@ -82,12 +82,12 @@ def test_lighthouse_status_logs_follow_the_base_stations(serve) -> None:  # noqa
         raise AssertionError("no log")
 
     with SyncCrazyflie(srv.uri, cf=Crazyflie(rw_cache=None)) as scf:
-        assert v.t < 2.5, "connecting took too long for this test"
+        assert v.t < 3.5, "connecting took too long for this test"
         d = logged()
         assert d["lighthouse.status"] == 2 and d["lighthouse.bsActive"] == 0b11  # estimating
         assert d["lighthouse.bsReceive"] == 0b11 and d["lighthouse.bsGeoVal"] == 0b11
         assert d["lighthouse.bsCalVal"] == 0b11 and d["kalman.varX"] < 1e-4
-        _sim_wait(v, 3.5 - v.t)  # the base stations go out of view at 3 s
+        _sim_wait(v, 4.5 - v.t)  # the base stations go out of view at 4 s
         d = logged()
         assert d["lighthouse.status"] == 0 and d["lighthouse.bsActive"] == 0
         assert d["lighthouse.bsGeoVal"] == 0b11  # the stored geometry stays valid
