@@ -15,6 +15,7 @@ from cflib.crazyflie import Crazyflie
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
 from magnasketch.config import load_config
+from magnasketch.firmware import commander as fc
 from magnasketch.firmware import rpyt
 from magnasketch.firmware.commander import ABS, OFF, PRIO_CRTP, PRIO_DISABLE, VEL
 from magnasketch.sim.vehicle import VirtualCrazyflie
@@ -145,3 +146,32 @@ def test_manual_and_cppm_decoders() -> None:
     sp = rpyt.cppm(body)
     assert sp.modes[3] == VEL and sp.rates[1] == pytest.approx(math.radians(-360.0))
     assert sp.thrust == 0
+
+
+def test_cppm_and_manual_packets_reach_the_drone_and_bad_sizes_are_refused(serve) -> None:  # noqa: ANN001
+    import struct
+
+    from cflib.crtp.crtpstack import CRTPPacket
+    from standin import KinematicStandIn
+
+    srv = serve(KinematicStandIn(load_config(), noise="none"))
+    got: list[fc.Setpoint] = []
+    srv.vehicle.setpoint = got.append  # what the handler decodes, in the board frame
+
+    def send(cf: Crazyflie, data: bytes) -> None:
+        pk = CRTPPacket()
+        pk.set_header(0x7, 0)
+        pk.data = data
+        cf.send_packet(pk)
+
+    with SyncCrazyflie(srv.uri, cf=Crazyflie(rw_cache=None)) as scf:
+        cf = scf.cf
+        send(cf, struct.pack("<BB5H", 3, 1, 1500, 1500, 1500, 1500, 1000))  # aux 0 low: rates
+        send(cf, struct.pack("<BB4H", 3, 1, 1500, 1500, 1500, 1500))  # an aux channel missing
+        send(cf, struct.pack("<B", 11) + struct.pack(rpyt.MANUAL_FMT, 1.0, 2.0, 3.0, 20000, 0))
+        send(cf, struct.pack("<B", 11) + bytes(5))  # too short
+        assert srv.wait_for(lambda: len(srv.record.kinds()) >= 4, 3.0)
+    assert srv.record.kinds()[:4] == ["cppm", "malformed", "manual", "malformed"]
+    assert [sp.kind for sp in got] == [fc.CPPM, fc.MANUAL, fc.RPYT]  # and close_link's zero
+    assert got[0].modes[3] == VEL and got[0].thrust == pytest.approx(32767.5)
+    assert got[1].attitude_deg == (1.0, 2.0) and got[1].thrust == 20000
