@@ -87,3 +87,39 @@ def test_zero_thrust_is_motors_off_and_resets_the_controller() -> None:
     v.setpoint(sp)
     v.advance(0.05)
     assert not v.motors().any() and not v.att_state.any()
+
+
+def test_the_pid_terms_are_logged() -> None:
+    from magnasketch.board import BoardPose
+    from magnasketch.crtp.firmware_log import log_values
+
+    v = _airborne("pid")
+    dec = RpytDecoder()
+    dec.decode((0.0, 0.0, 0.0, 0), MODES.__getitem__, v.commander.priority)
+    _fly(v, dec, (6.0, 0.0, 0.0), 0.01)  # one frame of a 6 deg roll step: still level
+    names = [f"pid_attitude.roll_out{t}" for t in ("P", "I", "D", "FF")]
+    names += ["pid_attitude.pitch_outP", "pid_attitude.yaw_outD", "pid_rate.roll_outP"]
+    got = log_values(v, BoardPose(), True, names)
+    roll = _roll_pitch_deg(v)[0]
+    assert got["pid_attitude.roll_outP"] == pytest.approx(6.0 * (6.0 - roll), rel=0.05)
+    assert got["pid_attitude.roll_outFF"] == 0.0  # kff 0 by default
+    assert abs(got["pid_attitude.pitch_outP"]) < 0.1 * got["pid_attitude.roll_outP"]
+    assert got["pid_rate.roll_outP"] > 0  # the rate loop pushes the same way
+    v.set_param("pid_attitude.roll_kff", 1.0)
+    assert log_values(v, BoardPose(), True, ["pid_attitude.roll_outFF"])[
+        "pid_attitude.roll_outFF"] == pytest.approx(6.0)  # fmt: skip
+
+
+@pytest.mark.parametrize(("max_delta", "lo", "hi"), [(0.0, 70.0, 110.0), (5.0, 10.0, 50.0)])
+def test_yaw_max_delta_keeps_the_desired_yaw_near_the_current(max_delta: float, lo: float,
+                                                              hi: float) -> None:  # fmt: skip
+    v = _airborne("pid")
+    v.set_param("pid_attitude.yawMaxDelta", max_delta)
+    w, _, _, z = v.true_state()[3:7]
+    yaw0 = math.degrees(2 * math.atan2(z, w))
+    for _ in range(100):  # 1 s at 90 deg/s of yaw rate, holding the place
+        v.setpoint(fc.velocity_world(np.zeros(3), math.radians(90.0)))
+        v.advance(0.01)
+    w, _, _, z = v.true_state()[3:7]
+    turned = math.remainder(math.degrees(2 * math.atan2(z, w)) - yaw0, 360.0)
+    assert lo < turned < hi

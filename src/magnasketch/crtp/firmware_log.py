@@ -10,7 +10,7 @@ velocity variances of the covariance model in :mod:`magnasketch.sim.sensors`), t
 (``ctrltarget``, ``ctrltargetZ``), the controllers' outputs (``controller``, ``ctrlMel``: thrust
 and roll/pitch/yaw commands recovered exactly from the four motor commands by inverting the power
 distribution, unless a motor saturated; desired attitude and thrust of the PID; ``posCtl`` from the
-position PIDs), motors, ``stabilizer``, gyro (true body rates), accelerometer (specific force of the
+position PIDs; ``pid_attitude`` / ``pid_rate`` terms from the attitude and rate PIDs), motors, ``stabilizer``, gyro (true body rates), accelerometer (specific force of the
 thrust, no drag), barometer (standard atmosphere at the height), battery (``pm``: voltage, level
 from the firmware's LiPo curve, state ``lowPower`` below ``pm.lowVoltage`` at once, without the
 firmware's 5 s delay), supervisor bits, Lighthouse status, and ``sim.*`` (ground truth). Fixed
@@ -28,8 +28,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from magnasketch.crtp.codec import compress_quat
+from magnasketch.firmware import pid as P
 from magnasketch.firmware import supervisor as SV
-from magnasketch.firmware.stabilizer import C_PITCH, C_ROLL, C_THRUST, C_YAW
+from magnasketch.firmware.stabilizer import (
+    C_PITCH,
+    C_RATE_MODE,
+    C_RATE_PITCH,
+    C_RATE_ROLL,
+    C_ROLL,
+    C_THRUST,
+    C_YAW,
+)
 from magnasketch.model.attitude import euler_deg_xyzw
 from magnasketch.model.params import GRAV, KT, MASS
 
@@ -247,6 +256,46 @@ def _pos_ctl(i: Instant) -> dict[str, float]:
     return out
 
 
+def _pid_terms(i: Instant) -> dict[str, float]:
+    """``pid_attitude.*_out*`` (deg/s) and ``pid_rate.*_out*`` (PWM): the P, I, D and FF terms of
+    the six attitude / rate PIDs at this instant, from their gains, integrals and the estimate
+    (D: the attitude loop's is ``-kd`` times the measured rate; the rate loop's reads 0)."""
+    g, s, cmd = (getattr(i.v, n, None) for n in ("att_gains", "att_state", "cmd"))
+    if g is None or s is None or cmd is None or getattr(i.v, "controller", "pid") != "pid":
+        return {}
+    if not i.pwm.any():
+        return {}
+    roll, pitch, yaw = i.euler
+    yaw_b = yaw - math.degrees(i.board.yaw_rad)
+    desired = (float(cmd[C_ROLL]), float(cmd[C_PITCH]), float(cmd[C_YAW]))
+    measured = (roll, pitch, yaw_b)
+    rates = (float(i.gyro_dps[0]), -float(i.gyro_dps[1]), float(i.gyro_dps[2]))
+    out: dict[str, float] = {}
+    rate_des = []
+    for k, axis in enumerate(("roll", "pitch", "yaw")):
+        b = k * P.N_PID_GAINS
+        err = desired[k] - measured[k]
+        if axis == "yaw":
+            err = math.remainder(err, 360.0)
+        terms = (g[b + P.K_P] * err, g[b + P.K_I] * s[P.S_INTEG + k],
+                 -g[b + P.K_D] * rates[k], g[b + P.K_FF] * desired[k])  # fmt: skip
+        out |= {f"pid_attitude.{axis}_out{n}": float(v)
+                for n, v in zip(("P", "I", "D", "FF"), terms, strict=True)}  # fmt: skip
+        rate_des.append(sum(terms))
+    mode = int(cmd[C_RATE_MODE])
+    if mode & P.RATE_ROLL:
+        rate_des[0] = float(cmd[C_RATE_ROLL])
+    if mode & P.RATE_PITCH:
+        rate_des[1] = float(cmd[C_RATE_PITCH])
+    for k, axis in enumerate(("roll", "pitch", "yaw")):
+        b = (k + 3) * P.N_PID_GAINS
+        terms = (g[b + P.K_P] * (rate_des[k] - rates[k]), g[b + P.K_I] * s[P.S_INTEG + 3 + k], 0.0,
+                 g[b + P.K_FF] * rate_des[k])  # fmt: skip
+        out |= {f"pid_rate.{axis}_out{n}": float(v)
+                for n, v in zip(("P", "I", "D", "FF"), terms, strict=True)}  # fmt: skip
+    return out
+
+
 def _sensors(i: Instant) -> dict[str, float]:
     g, a = i.gyro_dps, i.acc_g
     asl = float(i.board.pos_to_world(i.x[0:3])[2])
@@ -309,6 +358,7 @@ GROUPS: dict[str, Callable[[Instant], dict[str, float]]] = {
     "controller": lambda i: _controller(i, "controller"),
     "ctrlMel": lambda i: _controller(i, "ctrlMel"),
     "posCtl": _pos_ctl,
+    "pid_attitude": _pid_terms, "pid_rate": _pid_terms,
     "motor": lambda i: {f"motor.m{k + 1}{s}": float(i.pwm[k]) for k in range(4) for s in ("", "req")},
     "gyro": _sensors, "acc": _sensors, "baro": _sensors,
     "pm": _pm,

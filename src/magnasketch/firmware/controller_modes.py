@@ -5,7 +5,9 @@ PID (``controllerPid``):
 
 - yaw: velocity mode integrates the desired yaw with the yaw rate (deg/s, the firmware at 500 Hz,
   here the same total per 10 ms frame; ``yawMaxDelta`` is 0 by default: no limit), absolute mode
-  takes the setpoint's yaw, else the quaternion's; wrapped to [-180, 180] deg. A non-finite yaw
+  takes the setpoint's yaw, else the quaternion's; wrapped to [-180, 180] deg; with
+  ``pid_attitude.yawMaxDelta`` set, a yaw-rate setpoint's desired yaw stays within it of the
+  current yaw. A non-finite yaw
   keeps the previous desired yaw (deviation: the firmware's ``capAngle`` loops would not end);
 - the position controller runs for x, y, z with their modes: absolute axes through the position
   PIDs, velocity axes take the setpoint velocity (world frame, rotated into the yaw-aligned body
@@ -58,15 +60,22 @@ def pid_inputs(
     yaw_rad: float,
     yaw_des_deg: float,
     dt_s: float,
+    yaw_max_delta_deg: float = 0.0,
 ) -> tuple[float, float, float, float, int, float, float]:
     """One frame of the PID controller's outer part: (thrust PWM, roll deg, legacy pitch deg,
     desired yaw deg, rate-mode bits, roll rate deg/s, legacy pitch rate deg/s) for the attitude
     and rate loops. ``yaw_des_deg`` is the previous desired yaw (kept by the caller),
-    ``pos``/``vel``/``yaw_rad`` the state estimate, ``dt_s`` the frame (0.01 s)."""
+    ``pos``/``vel``/``yaw_rad`` the state estimate, ``dt_s`` the frame (0.01 s),
+    ``yaw_max_delta_deg`` ``pid_attitude.yawMaxDelta`` (0: no limit)."""
     x, y, z, roll_mode, pitch_mode, yaw_mode, quat_mode = sp.modes
     new = yaw_des_deg
     if yaw_mode == VEL:
         new = yaw_des_deg + math.degrees(sp.rates[2]) * dt_s
+        if yaw_max_delta_deg != 0.0 and math.isfinite(new):  # keep it near the current yaw
+            yaw_deg = math.degrees(yaw_rad)
+            delta = _cap_deg(new - yaw_deg)
+            if abs(delta) > yaw_max_delta_deg:
+                new = yaw_deg + math.copysign(yaw_max_delta_deg, delta)
     elif yaw_mode == ABS:
         new = math.degrees(sp.yaw)
     elif quat_mode == ABS:

@@ -166,6 +166,7 @@ class RadioInterface:
     controller: str
     mel_gains: np.ndarray
     att_gains: np.ndarray
+    yaw_max_delta_deg: float
     t: float  # simulation time (s), a property of the vehicle
 
     def _reset_controllers(self) -> None:  # provided by the vehicle
@@ -348,6 +349,7 @@ class RadioInterface:
         for i, prefix in enumerate(ATT_PARAM):
             for k, suffix in ((K_P, "kp"), (K_I, "ki"), (K_D, "kd"), (K_FF, "kff")):
                 g[gain(i, k)] = values[f"{prefix}_{suffix}"]
+        self.yaw_max_delta_deg = values["pid_attitude.yawMaxDelta"]
         self.mel_gains[:] = mellinger_gains_from(values)
         hl = self.commander.hl
         hl.takeoff_velocity = values["hlCommander.vtoff"]

@@ -357,7 +357,7 @@ class VirtualCrazyflie(VehicleTelemetry, RadioInterface):
     def _pid_frame(self, sp: Setpoint, pos: np.ndarray, vel: np.ndarray, yaw: float) -> None:
         self.mode = MODE_PID
         thrust, roll, pitch, self._yaw_des, rate_mode, roll_rate, pitch_rate = pid_inputs(
-            self.poscon, sp, pos, vel, yaw, self._yaw_des, 1.0 / FRAME_HZ
+            self.poscon, sp, pos, vel, yaw, self._yaw_des, 1.0 / FRAME_HZ, self.yaw_max_delta_deg
         )
         if thrust <= 0:  # zero thrust: the PID starts again, the yaw from where it points
             self._reset_controllers()
