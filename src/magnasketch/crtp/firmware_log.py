@@ -10,12 +10,12 @@ velocity variances of the covariance model in :mod:`magnasketch.sim.sensors`), t
 (``ctrltarget``, ``ctrltargetZ``), the controllers' outputs (``controller``, ``ctrlMel``: thrust
 and roll/pitch/yaw commands recovered exactly from the four motor commands by inverting the power
 distribution, unless a motor saturated; desired attitude and thrust of the PID; ``posCtl`` from the
-position PIDs; ``pid_attitude`` / ``pid_rate`` terms from the attitude and rate PIDs), motors, ``stabilizer``, gyro (true body rates), accelerometer (specific force of the
-thrust, no drag), barometer (standard atmosphere at the height), battery (``pm``: voltage, level
-from the firmware's LiPo curve, state ``lowPower`` below ``pm.lowVoltage`` at once, without the
-firmware's 5 s delay), supervisor bits, Lighthouse status, and ``sim.*`` (ground truth). Fixed
-plausible values: :data:`FIXED` (loop rates, Kalman attitude variances, radio link); everything
-else reads 0.
+position PIDs; ``pid_attitude`` / ``pid_rate`` terms from the attitude and rate PIDs), motors,
+``stabilizer``, gyro (true body rates), accelerometer (specific force of the thrust, no drag),
+barometer (standard atmosphere at the height), battery (``pm``: voltage, level from the firmware's
+LiPo curve, state ``lowPower`` below ``pm.lowVoltage`` at once, without the firmware's 5 s delay),
+supervisor bits, Lighthouse status, and ``sim.*`` (ground truth). Fixed plausible values:
+:data:`FIXED` (loop rates, Kalman attitude variances, radio link); everything else reads 0.
 """
 
 from __future__ import annotations

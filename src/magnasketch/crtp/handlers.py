@@ -3,15 +3,16 @@ commander, arming and emergency stops.
 
 Formats (from cflib's commander.py / high_level_commander.py / supervisor.py and the firmware's
 ``crtp_commander_generic.c``): legacy RPYT ``<fffH`` on port 3 (roll, pitch, yaw, thrust with the
-``flightmode.*`` modes and the thrust lock: :mod:`magnasketch.firmware.rpyt`); generic commander port 7 channel 0, a type byte then the payload, exactly the firmware's size
-(the firmware asserts on it; here a packet of the wrong size is recorded as ``malformed`` and
-ignored): stop (0, any payload), velocity world (8, and legacy 1 with the yaw rate negated,
-``<ffff`` vx vy vz m/s world, yaw rate deg/s), z-distance (9, legacy 2: roll, pitch deg, yaw
-rate, z m), alt-hold (4: roll, pitch, yaw rate, vz), hover (10, legacy 5: body-frame vx, vy m/s,
-yaw rate, z m), full state (6, ``<hhhhhhhhhIhhh``), position (7, ``<ffff`` x y z m, yaw deg; at
-least 16 bytes: the firmware does not check). An unknown type is the firmware's zeroed setpoint:
-motors off (recorded as ``stop``). CPPM (3, ``9 + 2 n_aux`` bytes) and manual (11, ``<fffHB``):
-:mod:`magnasketch.firmware.rpyt`. Channel 1 meta: notify-stop ``<BI``. High-level port 8: :mod:`magnasketch.crtp.highlevel`.
+``flightmode.*`` modes and the thrust lock: :mod:`magnasketch.firmware.rpyt`); generic commander
+port 7 channel 0, a type byte then the payload, exactly the firmware's size (the firmware asserts
+on it; here a packet of the wrong size is recorded as ``malformed`` and ignored): stop (0, any
+payload), velocity world (8, and legacy 1 with the yaw rate negated, ``<ffff`` vx vy vz m/s world,
+yaw rate deg/s), z-distance (9, legacy 2: roll, pitch deg, yaw rate, z m), alt-hold (4: roll,
+pitch, yaw rate, vz), hover (10, legacy 5: body-frame vx, vy m/s, yaw rate, z m), full state (6,
+``<hhhhhhhhhIhhh``), position (7, ``<ffff`` x y z m, yaw deg; at least 16 bytes: the firmware does
+not check). An unknown type is the firmware's zeroed setpoint: motors off (recorded as ``stop``).
+CPPM (3, ``9 + 2 n_aux`` bytes) and manual (11, ``<fffHB``): :mod:`magnasketch.firmware.rpyt`.
+Channel 1 meta: notify-stop ``<BI``. High-level port 8: :mod:`magnasketch.crtp.highlevel`.
 Supervisor port 9: channel 0 queries ``[cmd]`` (0x01-0x0B one bit ``[0x80|cmd, bit]``, 0x0C the
 whole ``supervisor.info`` ``[0x8C, uint16]``), channel 1 commands (arm ``[0x01, do_arm]`` ->
 ``[0x81, success, is_armed]``, crash recovery ``[0x02]`` -> ``[0x82, success, recovered]``,
@@ -105,6 +106,8 @@ class CommandHandler:
         """A legacy RPYT setpoint, decoded with the drone's ``flightmode.*`` parameters
         (:mod:`magnasketch.firmware.rpyt`)."""
         values = struct.unpack("<fffH", bytes(data[:14]))
+        if self._dropped():
+            return
         vehicle = self.srv.vehicle
         commander = vehicle.commander if isinstance(vehicle, RadioInterface) else None
         priority = commander.priority if commander is not None else fc.PRIO_CRTP

@@ -92,9 +92,10 @@ class HighLevelHandler:
         return None if self.hl.in_group(group) else 0
 
     def _run(self, fn: Callable[[HighLevelCommander, float], object]) -> int:
-        """Send a high-level command ``fn(hl, t)``. It runs when it arrives (at once, or in a later firmware frame with the simulated radio's
-        latency): a failure there is logged and recorded (``error``), never raised into the
-        simulation."""
+        """Send a high-level command ``fn(hl, t)``. It runs when it arrives (at once, or in a later
+        firmware frame with the simulated radio's latency): a failure there is logged and recorded
+        (``error``), never raised into the simulation."""
+
         def safe(hl: HighLevelCommander, t: float) -> None:
             try:
                 with np.errstate(all="ignore"):

@@ -3,7 +3,8 @@
 - One setpoint slot with a timestamp and the priority of whoever wrote it: disabled 0, high-level
   commander 1, streamed low-level (CRTP) 2. A write is accepted if its priority is at least the
   current one; an accepted low-level setpoint stops the high-level planner.
-- ``notify_setpoint_stop(remain_valid_ms)`` relaxes the priority (to the lowest, 1) so the high-level commander can
+- ``notify_setpoint_stop(remain_valid_ms)`` relaxes the priority (to the lowest, 1) so the
+  high-level commander can
   take over and tells it the current state estimate; ``remain_valid_ms`` is ignored (firmware
   before 2022.01 backdated the last setpoint by it).
 - A setpoint carries the firmware's per-axis modes (x, y, z, roll, pitch, yaw, quat: off,

@@ -20,12 +20,12 @@ PID (``controllerPid``):
   is the setpoint's attitude rate (deg/s, legacy pitch) instead of the attitude PID's output.
 
 Mellinger (``controllerMellinger``): x/y absolute -> full position/velocity/acceleration control
-with the setpoint's yaw (velocity mode: the current yaw plus rate x 2 ms); any other combination
--> roll and pitch absolute with z off -> "manual mode, no assist": the desired rotation is the
-setpoint's roll, pitch and yaw, the thrust the setpoint's; any other combination -> "hover
-using the received z setpoint": no x/y force, current yaw, z from the setpoint's z position and
-velocity (its acceleration unused). With z off the thrust is the setpoint's. The attitude rates feed the rate error. A
-non-finite yaw becomes the current one. Board frame, SI units except where noted.
+with the setpoint's yaw (velocity mode: the current yaw plus rate x 2 ms); else roll and pitch
+absolute with z off -> "manual mode, no assist": the desired rotation is the setpoint's roll,
+pitch and yaw; any other combination -> "hover using the received z setpoint": no x/y force,
+current yaw, z from the setpoint's z position and velocity (its acceleration unused). With z off
+the thrust is the setpoint's. The attitude rates feed the rate error. A non-finite yaw becomes
+the current one. Board frame, SI units except where noted.
 """
 
 from __future__ import annotations

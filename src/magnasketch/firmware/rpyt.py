@@ -1,7 +1,7 @@
 """Attitude-and-thrust setpoints: the legacy RPYT commander (CRTP port 3,
 ``crtp_commander_rpyt.c``) and the generic commander's manual (type 11) and CPPM-emulation (type
-3) setpoints (``crtp_commander_generic.c``), decoded into :class:`Setpoint` s as the firmware 2026.08
-decodes them. Facts carried over: names, modes, constants, defaults; not the code.
+3) setpoints (``crtp_commander_generic.c``), decoded into :class:`Setpoint` s as the firmware
+2026.08 decodes them. Facts carried over: names, modes, constants, defaults; not the code.
 
 RPYT ``<fffH`` (roll deg, pitch deg as sent: cflib's ``send_setpoint`` negates it, yaw, thrust
 0-65535), read with the ``flightmode.*`` parameters:
