@@ -127,6 +127,11 @@ def test_rpyt_decoder_follows_the_flight_modes() -> None:
     sp = dec.decode((0.5, -1.0, 90.0, 1200), {**params, "flightmode.posSet": 1}.__getitem__, 2)
     assert sp.modes[:3] == (ABS, ABS, ABS) and sp.modes[5] == ABS
     assert tuple(sp.pos) == pytest.approx((1.0, 0.5, 1.2)) and sp.yaw == pytest.approx(math.pi / 2)
+    # pitch in rate mode, yaw in angle mode: the pitch rate and an absolute yaw (not inverted)
+    sp = dec.decode((0.0, 8.0, 45.0, 30000), {**params, "flightmode.stabModePitch": 0,
+                                              "flightmode.stabModeYaw": 1}.__getitem__, 2)  # fmt: skip
+    assert sp.modes[3:6] == (ABS, VEL, ABS) and sp.attitude_deg == (0.0, 0.0)
+    assert sp.rates[1] == pytest.approx(math.radians(8.0)) and sp.yaw == pytest.approx(math.pi / 4)
     # carefree: the firmware asserts
     assert dec.decode((0.0, 0.0, 0.0, 0), {**params, "flightmode.yawMode": 0}.__getitem__, 2) is None
 
