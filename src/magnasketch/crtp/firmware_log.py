@@ -10,12 +10,12 @@ velocity variances of the covariance model in :mod:`magnasketch.sim.sensors`), t
 (``ctrltarget``, ``ctrltargetZ``), the controllers' outputs (``controller``, ``ctrlMel``: thrust
 and roll/pitch/yaw commands recovered exactly from the four motor commands by inverting the power
 distribution, unless a motor saturated; desired attitude and thrust of the PID; ``posCtl`` from the
-position PIDs), motors, ``stabilizer``, gyro (true body rates), accelerometer (specific force of the
-thrust, no drag), barometer (standard atmosphere at the height), battery (``pm``: voltage, level
-from the firmware's LiPo curve, state ``lowPower`` below ``pm.lowVoltage`` at once, without the
-firmware's 5 s delay), supervisor bits, Lighthouse status, and ``sim.*`` (ground truth). Fixed
-plausible values: :data:`FIXED` (loop rates, Kalman attitude variances, radio link); everything
-else reads 0.
+position PIDs; ``pid_attitude`` / ``pid_rate`` terms from the attitude and rate PIDs), motors,
+``stabilizer``, gyro (true body rates), accelerometer (specific force of the thrust, no drag),
+barometer (standard atmosphere at the height), battery (``pm``: voltage, level from the firmware's
+LiPo curve, state ``lowPower`` below ``pm.lowVoltage`` at once, without the firmware's 5 s delay),
+supervisor bits, Lighthouse status, and ``sim.*`` (ground truth). Fixed plausible values:
+:data:`FIXED` (loop rates, Kalman attitude variances, radio link); everything else reads 0.
 """
 
 from __future__ import annotations
@@ -28,8 +28,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from magnasketch.crtp.codec import compress_quat
+from magnasketch.firmware import pid as P
 from magnasketch.firmware import supervisor as SV
-from magnasketch.firmware.stabilizer import C_PITCH, C_ROLL, C_THRUST, C_YAW
+from magnasketch.firmware.stabilizer import (
+    C_PITCH,
+    C_RATE_MODE,
+    C_RATE_PITCH,
+    C_RATE_ROLL,
+    C_ROLL,
+    C_THRUST,
+    C_YAW,
+)
 from magnasketch.model.attitude import euler_deg_xyzw
 from magnasketch.model.params import GRAV, KT, MASS
 
@@ -43,13 +52,8 @@ PM_BATTERY, PM_LOW_POWER = 0, 3
 """``pm.state`` values (``PMStates``): on battery, low power."""
 MODE_DISABLE, MODE_ABS, MODE_VELOCITY = 0, 1, 2
 """``stab_mode_t`` values of ``ctrltarget.mode_*``."""
-SETPOINT_MODES: dict[str, tuple[int, int, int, int, int, int, int]] = {
-    "full_state": (1, 1, 1, 0, 0, 0, 1),
-    "position": (1, 1, 1, 0, 0, 1, 0),
-    "hl": (1, 1, 1, 0, 0, 1, 0),
-    "level": (0, 0, 1, 1, 1, 2, 0),
-}
-"""Setpoint kind -> ``mode_x, mode_y, mode_z, mode_roll, mode_pitch, mode_yaw, mode_quat``."""
+STAB_MODE = {"off": MODE_DISABLE, "abs": MODE_ABS, "vel": MODE_VELOCITY}
+"""A setpoint's mode (:mod:`magnasketch.firmware.commander`) -> its ``stab_mode_t`` value."""
 FIXED: dict[str, float] = {
     "stabilizer.rtStab": 1000.0,  # the stabilizer loop, 1 kHz
     "kalman.rtPred": 100.0, "kalman.rtFinal": 100.0, "kalman.rtUpdate": 100.0,  # PREDICT_RATE
@@ -122,7 +126,7 @@ class Instant:
     @cached_property
     def setpoint(self) -> Any:
         sp = getattr(self.v, "sp", None)
-        return None if sp is None or sp.kind not in SETPOINT_MODES else sp
+        return None if sp is None or sp.is_null else sp
 
     def param(self, name: str, default: float = 0.0) -> float:
         try:
@@ -194,16 +198,19 @@ def _ctrltarget(i: Instant, group: str = "ctrltarget", scale: float = 1.0) -> di
     if sp is None:
         return {}
     b = i.board
-    vals = {"": b.pos_to_world(sp.pos), "v": b.vec_to_world(sp.vel, at_board=sp.pos),
+    vel = sp.vel if sp.velocity_body else b.vec_to_world(sp.vel, at_board=sp.pos)  # hover: body
+    vals = {"": b.pos_to_world(sp.pos), "v": vel,
             "a": b.vec_to_world(sp.acc, at_board=sp.pos)}  # fmt: skip
     out = {f"{group}.{k}{a}": scale * float(c) for k, vec in vals.items()
            for a, c in zip("xyz", vec, strict=True)}  # fmt: skip
     if group == "ctrltarget":
-        modes = SETPOINT_MODES[sp.kind]
         names = ("x", "y", "z", "roll", "pitch", "yaw", "quat")
-        out |= {f"ctrltarget.mode_{n}": float(m) for n, m in zip(names, modes, strict=True)}
-        if sp.kind == "full_state":  # the firmware logs the yaw rate setpoint as "yaw" (deg/s)
-            out["ctrltarget.yaw"] = math.degrees(float(sp.rates[2]))
+        out |= {f"ctrltarget.mode_{n}": float(STAB_MODE[m])
+                for n, m in zip(names, sp.modes, strict=True)}  # fmt: skip
+        # attitude (deg, legacy pitch), the yaw *rate* setpoint as "yaw" (deg/s), thrust (PWM)
+        out |= {"ctrltarget.roll": sp.attitude_deg[0], "ctrltarget.pitch": sp.attitude_deg[1],
+                "ctrltarget.yaw": math.degrees(float(sp.rates[2])),
+                "ctrltarget.thrust": sp.thrust}  # fmt: skip
     return out
 
 
@@ -246,6 +253,46 @@ def _pos_ctl(i: Instant) -> dict[str, float]:
                 f"posCtl.{n}ff": p.kff * p.desired}  # fmt: skip
         if n.startswith("V"):
             out[f"posCtl.target{n}"] = p.desired
+    return out
+
+
+def _pid_terms(i: Instant) -> dict[str, float]:
+    """``pid_attitude.*_out*`` (deg/s) and ``pid_rate.*_out*`` (PWM): the P, I, D and FF terms of
+    the six attitude / rate PIDs at this instant, from their gains, integrals and the estimate
+    (D: the attitude loop's is ``-kd`` times the measured rate; the rate loop's reads 0)."""
+    g, s, cmd = (getattr(i.v, n, None) for n in ("att_gains", "att_state", "cmd"))
+    if g is None or s is None or cmd is None or getattr(i.v, "controller", "pid") != "pid":
+        return {}
+    if not i.pwm.any():
+        return {}
+    roll, pitch, yaw = i.euler
+    yaw_b = yaw - math.degrees(i.board.yaw_rad)
+    desired = (float(cmd[C_ROLL]), float(cmd[C_PITCH]), float(cmd[C_YAW]))
+    measured = (roll, pitch, yaw_b)
+    rates = (float(i.gyro_dps[0]), -float(i.gyro_dps[1]), float(i.gyro_dps[2]))
+    out: dict[str, float] = {}
+    rate_des = []
+    for k, axis in enumerate(("roll", "pitch", "yaw")):
+        b = k * P.N_PID_GAINS
+        err = desired[k] - measured[k]
+        if axis == "yaw":
+            err = math.remainder(err, 360.0)
+        terms = (g[b + P.K_P] * err, g[b + P.K_I] * s[P.S_INTEG + k],
+                 -g[b + P.K_D] * rates[k], g[b + P.K_FF] * desired[k])  # fmt: skip
+        out |= {f"pid_attitude.{axis}_out{n}": float(v)
+                for n, v in zip(("P", "I", "D", "FF"), terms, strict=True)}  # fmt: skip
+        rate_des.append(sum(terms))
+    mode = int(cmd[C_RATE_MODE])
+    if mode & P.RATE_ROLL:
+        rate_des[0] = float(cmd[C_RATE_ROLL])
+    if mode & P.RATE_PITCH:
+        rate_des[1] = float(cmd[C_RATE_PITCH])
+    for k, axis in enumerate(("roll", "pitch", "yaw")):
+        b = (k + 3) * P.N_PID_GAINS
+        terms = (g[b + P.K_P] * (rate_des[k] - rates[k]), g[b + P.K_I] * s[P.S_INTEG + 3 + k], 0.0,
+                 g[b + P.K_FF] * rate_des[k])  # fmt: skip
+        out |= {f"pid_rate.{axis}_out{n}": float(v)
+                for n, v in zip(("P", "I", "D", "FF"), terms, strict=True)}  # fmt: skip
     return out
 
 
@@ -311,6 +358,7 @@ GROUPS: dict[str, Callable[[Instant], dict[str, float]]] = {
     "controller": lambda i: _controller(i, "controller"),
     "ctrlMel": lambda i: _controller(i, "ctrlMel"),
     "posCtl": _pos_ctl,
+    "pid_attitude": _pid_terms, "pid_rate": _pid_terms,
     "motor": lambda i: {f"motor.m{k + 1}{s}": float(i.pwm[k]) for k in range(4) for s in ("", "req")},
     "gyro": _sensors, "acc": _sensors, "baro": _sensors,
     "pm": _pm,
@@ -322,16 +370,29 @@ GROUPS: dict[str, Callable[[Instant], dict[str, float]]] = {
 
 
 def log_values(
-    vehicle: Vehicle, board: BoardPose, airborne: bool, names: Iterable[str]
+    vehicle: Vehicle,
+    board: BoardPose,
+    airborne: bool,
+    names: Iterable[str],
+    extra: dict[str, Callable[[], dict[str, float]]] | None = None,
 ) -> dict[str, float]:
-    """The current value of each log variable in ``names`` (world frame, the firmware's units)."""
+    """The current value of each log variable in ``names`` (world frame, the firmware's units).
+    ``extra``: group -> function for groups the server's services hold (localization)."""
     inst = Instant(vehicle, board, airborne)
     got: dict[str, float] = {}
-    done: set[Callable[[Instant], dict[str, float]]] = set()
+    done: set[Callable[..., dict[str, float]]] = set()
     out: dict[str, float] = {}
     for name in names:
         if name not in got:
-            fn = GROUPS.get(name.split(".", 1)[0])
+            group = name.split(".", 1)[0]
+            if extra is not None and group in extra:
+                fn_extra = extra[group]
+                if fn_extra not in done:
+                    done.add(fn_extra)
+                    got.update(fn_extra())
+                out[name] = float(got.get(name, 0.0))
+                continue
+            fn = GROUPS.get(group)
             if fn is not None and fn not in done:
                 done.add(fn)
                 got.update(fn(inst))
