@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, get_args, get_type_hints
 
+from magnasketch.config.battery import BatteryConfig
 from magnasketch.config.drawing import BoardConfig, DrawingConfig
 from magnasketch.config.flight import MAP_TERMS, FlightConfig
 from magnasketch.config.model import PAPER_KT_N, ModelParams, MPCConfig
@@ -34,6 +35,7 @@ __all__ = [
     "FlightConfig",
     "PaperConfig",
     "ResultsConfig",
+    "BatteryConfig",
     "PRESETS",
     "DEFAULT_PRESET",
     "load_config",
@@ -57,6 +59,7 @@ class Config:
     flight: FlightConfig = field(default_factory=FlightConfig)
     paper: PaperConfig = field(default_factory=PaperConfig)
     results: ResultsConfig = field(default_factory=ResultsConfig)
+    battery: BatteryConfig = field(default_factory=BatteryConfig)
 
     @property
     def warnings(self) -> list[str]:

@@ -96,7 +96,12 @@ class SimConfig:
     )
     motor_tau_s: float = fld(0.015, "s", "first-order motor/propeller response time (0 = none)")
     battery_full_V: float = fld(4.15, "V", "battery voltage at rest, full")
-    battery_sag_Vps: float = fld(0.0008, "V/s", "slow discharge while the motors run")
+    battery_sag_Vps: float = fld(
+        0.00175,
+        "V/s",
+        "discharge while the motors run: 0.00175 reaches flight.min_battery_V after 5.0 min of "
+        "hover, a 250 mAh Crazyflie 2.1 with the stylus (magnasketch.planning.battery)",
+    )
     battery_load_V: float = fld(0.35, "V", "voltage drop at full throttle on all motors")
 
     # --- state estimate (Lighthouse + Kalman) ---
