@@ -137,6 +137,10 @@ class SimBackend:
         self.vehicle.render_png(png)
         return True
 
+    def swap_battery(self) -> None:
+        """Between the parts of a drawing: the virtual drone gets a fully charged battery."""
+        self.vehicle.swap_battery()
+
     def can_upload(self) -> bool:
         """The simulated high-level commander runs uploaded polynomials."""
         return True

@@ -161,6 +161,7 @@ def write_report(
     title: str = "Magnasketch report",
     cfg: ResultsConfig = DEFAULT_RESULTS,
     drawing_notes: Sequence[str] = (),
+    parts_html: str = "",
 ) -> Path:
     """Write ``out_dir/report.html`` (and ``replay.html`` when a log is given); returns its path.
 
@@ -169,6 +170,7 @@ def write_report(
     centred on the origin. ``hover_u``/``u_bounds`` mark the control-effort plot; given ``model``
     instead, they are its free-air hover command and its ``u_min``/``u_max``.
     ``drawing_notes``: what the drawing stage could not draw, shown as warnings at the top.
+    ``parts_html``: a drawing flown in parts, one battery each: their table, shown after the metrics.
 
     The page opens with a verdict line (coverage, mean ink distance, time) and warnings (a flight
     that did not end normally, saturated motors, poor coverage, what was not drawn); the metrics
@@ -196,6 +198,8 @@ def write_report(
     nums = report_numbers(metrics, from_log, drawing_notes, u_max=u_bounds[1] if u_bounds else 1.0)
     if metrics or from_log:
         sections.append(("metrics", "Metrics", _numbers_html(nums)))
+    if parts_html:
+        sections.append(("parts", "Parts (one battery each)", parts_html))
 
     flight: dict[str, Any] = {}
     if ink_png is not None:

@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from magnasketch.config import Config
     from magnasketch.firmware.commander import Setpoint
     from magnasketch.sim.sensors import LighthouseEstimator
+    from magnasketch.sim.world import World
 
 
 class VehicleTelemetry:
@@ -33,6 +34,7 @@ class VehicleTelemetry:
     board_offset_m: float
     _motor_on_s: float
     _last_contact: np.ndarray
+    world: World
     t: float  # simulation time (s), a property of the vehicle
 
     def _yaw_true(self) -> float:
@@ -107,7 +109,8 @@ class VehicleTelemetry:
         return {
             "tip": (float(c[O_TIPX]), float(c[O_TIPY]), tipz),
             "normal_force_N": float(c[O_NORMAL]),
-            "inking": gap < self.cfg.sim.ink_gap_m,
+            # only the board takes ink (the tip may stand on the floor or a pad, e.g. parked)
+            "inking": gap < self.cfg.sim.ink_gap_m and self.world.what(c[O_TIPX], c[O_TIPY]) == "board",
         }
 
     def log_row(self, mode: str | int) -> list[float]:

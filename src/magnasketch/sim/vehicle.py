@@ -377,6 +377,14 @@ class VirtualCrazyflie(VehicleTelemetry, RadioInterface):
         p = np.asarray(pos, float)
         return bool(np.all(p >= sim_cfg.room_min_m) and np.all(p <= sim_cfg.room_max_m))
 
+    def swap_battery(self) -> None:
+        """A charged battery in place of the flown one: full charge (no motor time counted) and
+        the power cycle a swap is (:meth:`reboot`). Only on the ground."""
+        if self.pwm.any():
+            raise RuntimeError("swap_battery with the motors running")
+        self.reboot()
+        self._motor_on_s = 0.0
+
     # ------------------------------------------------------------------ reboot
     def reboot(self) -> None:
         """Power-cycle the drone: motors off, standing level on the board where it is (at its
