@@ -24,7 +24,8 @@ def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: st
     if drawing:
         cfg = dopt.with_drawing_options(cfg, drawing)
     res = run_draw(
-        spec, out, cfg, uri=uri, seed=seed, horizon=horizon, say=typer.echo, progress=stage
+        spec, out, cfg, uri=uri, seed=seed, horizon=horizon, say=typer.echo, progress=stage,
+        ask=lambda q: typer.confirm(q, default=True),
     )
     m = res.metrics
     if m:
@@ -48,6 +49,10 @@ def _draw(spec: str, out: Path, preset: str | None, config: Path | None, uri: st
             typer.echo(f"  stray ink (off the strokes): {stray * 1e3:.1f} mm{share}")
         _shape_rows(m)
         _row("flight time", m, "flight_s", "s", 1)
+        for j in m.get("joins") or []:
+            if isinstance(j.get("coverage"), int | float):
+                typer.echo(f"  join at ({j['xy_m'][0] * 1e3:+.1f}, {j['xy_m'][1] * 1e3:+.1f}) mm: "
+                           f"coverage {j['coverage'] * 100:.1f} %, stray ink {j['stray_ink_m'] * 1e3:.1f} mm")  # fmt: skip
     typer.echo(
         f"\nfiles in {out}/: " + ", ".join(p.name for p in res.files.values() if p.is_file())
     )

@@ -67,10 +67,20 @@ def fly_cmd(
         help="The drawing's strokes.svg to score the ink against (default: strokes.svg beside "
         "TRAJECTORY, as 'draw' leaves it; without one, the trajectory's pen-down path).",
     ),
+    yes: bool = typer.Option(
+        False, "--yes", "-y", help="A drawing in parts: do not ask before each battery."
+    ),
+    from_part: int = typer.Option(
+        1, "--from-part", help="A drawing in parts: start at this part (after a stop)."
+    ),
     preset: str | None = PresetOpt,
     config: Path | None = ConfigOpt,
 ) -> None:
-    """Fly a trajectory on a Crazyflie (or a virtual one) safely; writes OUT/log.csv."""
+    """Fly a trajectory on a Crazyflie (or a virtual one) safely; writes OUT/log.csv.
+
+    Given a draw folder of a drawing longer than a battery (OUT/ with parts/manifest.json), it
+    flies the parts in turn, landing at the parking spot for a fresh battery between them."""
+    from magnasketch.cli.flight_parts import fly_parts_cmd, is_parts
     from magnasketch.errors import UserError
     from magnasketch.flight.run import fly, intended_strokes, live_checks, make_backend, plan_flight
     from magnasketch.trajectory import read_trajectory
@@ -79,6 +89,11 @@ def fly_cmd(
         raise UserError(f"--controller {controller!r}: use pid or mellinger")
     if not dry_run:
         output_folder(out, "--out")
+    if is_parts(trajectory):
+        cfg, pose = _flight_config(preset, config, controller, board, None)
+        fly_parts_cmd(trajectory, cfg, pose, uri=uri, out=out, yes=yes, from_part=from_part,
+                      seed=seed, dry_run=dry_run)  # fmt: skip
+        return
     intended, strokes_path = intended_strokes(trajectory, strokes)
     cfg, pose = _flight_config(preset, config, controller, board, _xy(landing, "--landing"))
     traj = read_trajectory(trajectory)

@@ -76,7 +76,7 @@ def read_manifest(path: Path) -> tuple[list[PartFlight], dict]:
     parts = []
     for r in rows:
         folder = p.parent / str(r["folder"])
-        sp = folder / "setpoints.csv"
+        sp = folder / str(r.get("setpoints", "setpoints.csv"))
         if not sp.is_file():
             raise UserError(f"{sp} is missing: redo the draw")
         st = folder / "strokes.svg"

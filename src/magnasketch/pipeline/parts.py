@@ -27,13 +27,12 @@ from magnasketch.pipeline.cache import stage_key
 from magnasketch.pipeline.stages import DrawRun
 from magnasketch.planning.battery import BatteryModel
 from magnasketch.planning.parts import PartPlan, refuse_early, split_plan
+from magnasketch.results.parts_metrics import whole_metrics
 
 if TYPE_CHECKING:
     from magnasketch.drawing import Drawing
     from magnasketch.reference import Reference
 
-JOIN_RADIUS_M = 0.01
-"""The ink within this distance of a join is scored as the join's."""
 SINGLE_ONLY = ("trajectory.csv", "setpoints.csv")
 """Files of a one-battery draw that a draw in parts must not leave behind (they would fly it)."""
 
@@ -88,20 +87,22 @@ def run_parts(run: DrawRun, pp: PartPlan, drawing: Drawing, notes: list[str], st
         flights.append(PartFlight(part.index, prun.out, sp, [np.asarray(s) for s in part.drawing.strokes],
                                   part.flight_s))  # fmt: skip
         keys.append(skey)
-    _write_manifest(run.out / "parts" / MANIFEST, pp)
+    fly_file = "setpoints.csv" if run.cfg.flight.setpoints == "compensated" else "trajectory.csv"
+    _write_manifest(run.out / "parts" / MANIFEST, pp, fly_file)
     metrics = _fly(run, pp, flights, drawing, keys, uri, seed, ask)
     _report(run, drawing, ref, metrics, notes, pp)
     return metrics
 
 
-def _write_manifest(path: Path, pp: PartPlan) -> None:
+def _write_manifest(path: Path, pp: PartPlan, fly_file: str) -> None:
     b = pp.battery
     man = {
         "version": 1,
         "battery": {"time_to_low_s": b.time_to_low_s, "budget_s": b.budget_s, "reserve": b.reserve,
                     "power_W": b.power_W, "low_V": b.low_V},  # fmt: skip
         "parts": [
-            {"index": p.index, "folder": f"part_{p.index}", "strokes": len(p.drawing.strokes),
+            {"index": p.index, "folder": f"part_{p.index}", "setpoints": fly_file,
+             "strokes": len(p.drawing.strokes),
              "start": list(p.start), "end": list(p.end), "plan_s": p.plan_s,
              "flight_s": p.flight_s, "energy_J": b.energy_J(p.flight_s),
              "join_xy_m": p.join_xy}
@@ -135,7 +136,8 @@ def _fly(run: DrawRun, pp: PartPlan, flights: list[PartFlight], drawing: Drawing
     folders = [f.folder for f in flights[: len(results)]]
     join_logs(folders, run.files["log.csv"])
     backend.write_ink(run.files["ink.png"], run.files["log.csv"])
-    metrics = whole_metrics(run.files["log.csv"], drawing, pp, results)
+    metrics = whole_metrics(run.files["log.csv"], drawing.strokes, flights, results,
+                            pp.battery.share)
     atomic_write_text(run.files["metrics.json"], json.dumps(metrics, indent=2, default=_num) + "\n")
     done = len(results) == len(flights) and all(r.status == "landed" for r in results)
     if uri == "sim://" and done:
@@ -152,63 +154,6 @@ def _num(o: Any) -> Any:
     from magnasketch.flight.run import json_default
 
     return json_default(o)
-
-
-def whole_metrics(log_csv: Path, drawing: Drawing, pp: PartPlan, results: list) -> dict[str, Any]:
-    """The joined log scored against every stroke, plus ``parts`` (per part: status, flight time,
-    its own metrics) and ``joins`` (per join: the ink within :data:`JOIN_RADIUS_M`)."""
-    from magnasketch.flightlog import read_flight_log
-    from magnasketch.results.metrics import compute_metrics, drawn_paths
-
-    log = read_flight_log(log_csv)
-    strokes = [np.asarray(s, float) for s in drawing.strokes]
-    status = "ok" if results and all(r.status == "landed" for r in results) else "stopped"
-    m: dict[str, Any] = compute_metrics(log, strokes, status=status)
-    m["scored_against"] = "strokes"
-    rows = []
-    for part, r in zip(pp.parts, results, strict=False):
-        f = log_csv.parent / "parts" / f"part_{part.index}" / "metrics.json"
-        pm = json.loads(f.read_text()) if f.is_file() else {}
-        rows.append({"index": part.index, "status": r.status, "reason": r.reason,
-                     "planned_flight_s": part.flight_s, "flight_s": pm.get("flight_s"),
-                     "battery_share": pp.battery.share(part.flight_s),
-                     "coverage": pm.get("coverage"), "spatial_error_mean_m": pm.get("spatial_error_mean_m")})  # fmt: skip
-    m["parts"] = rows
-    m["joins"] = [join_metrics(drawn_paths(log), strokes, xy) for xy in join_points(pp)]
-    return m
-
-
-def join_points(pp: PartPlan) -> list[tuple[float, float]]:
-    """Where each part after the first starts (board frame, m): its first stroke's first point."""
-    return [tuple(map(float, p.drawing.strokes[0][0])) for p in pp.parts[1:]]
-
-
-def join_metrics(drawn: list[np.ndarray], strokes: list[np.ndarray], xy: tuple[float, float],
-                 radius_m: float = JOIN_RADIUS_M) -> dict[str, Any]:  # fmt: skip
-    """Around the join ``xy`` (board frame, m): ``coverage`` (share of the strokes within
-    ``radius_m`` that have ink within 2 mm), ``stray_ink_m`` (ink within ``radius_m`` farther than
-    2 mm from every stroke) and ``gap_m`` (the longest stroke stretch there without ink)."""
-    from scipy.spatial import cKDTree
-
-    from magnasketch.results.metrics import NEAR_M, densify
-
-    c = np.asarray(xy, float)
-    sp = np.vstack([densify(np.asarray(s, float)[:, :2])[0] for s in strokes])
-    near_s = sp[np.linalg.norm(sp - c, axis=1) <= radius_m]
-    ink = [densify(d) for d in drawn if len(d) > 1]
-    pts = np.vstack([p for p, _ in ink]) if ink else np.zeros((0, 2))
-    wts = np.concatenate([w for _, w in ink]) if ink else np.zeros(0)
-    sel = np.linalg.norm(pts - c, axis=1) <= radius_m
-    out: dict[str, Any] = {"xy_m": [float(c[0]), float(c[1])], "radius_m": radius_m}
-    if len(near_s) == 0:
-        return {**out, "coverage": None, "stray_ink_m": 0.0, "gap_m": None}
-    if not sel.any():
-        return {**out, "coverage": 0.0, "stray_ink_m": 0.0, "gap_m": 2 * radius_m}
-    d_s = cKDTree(pts[sel]).query(near_s)[0]
-    d_i = cKDTree(sp).query(pts[sel])[0]
-    bare = d_s > NEAR_M
-    return {**out, "coverage": float(1 - bare.mean()), "stray_ink_m": float(wts[sel][d_i > NEAR_M].sum()),
-            "gap_m": float(bare.sum() * 0.0005)}  # fmt: skip
 
 
 def _report(run: DrawRun, drawing: Drawing, ref: Reference, metrics: dict[str, Any],
