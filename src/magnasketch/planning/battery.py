@@ -4,8 +4,8 @@ The simulator's cell (``[sim]``): at rest ``battery_full_V``, falling ``battery_
 the motors run, minus ``battery_load_V`` times the mean motor PWM ratio. The flight lands once it
 reads below ``flight.min_battery_V`` for ``flight.battery_sustain_s``. So at a steady PWM ratio r
 the threshold comes after ``(full - min - load r) / sag`` seconds of motor time; this module
-predicts that with r the larger of free hover and drawing in contact (the magnet pulls down), and
-keeps ``battery.reserve`` of it back.
+predicts that with r the hover's (drawing in contact needs the same thrust: the stylus arm and
+the board take up the magnet's pull), and keeps ``battery.reserve`` of it back.
 
 The default ``sim.battery_sag_Vps`` is not free: it is the one for which that time equals a
 Crazyflie 2.1's on its 250 mAh cell carrying the stylus. Bitcraze's bare drone (27 g) hovers about
@@ -21,8 +21,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from magnasketch.config import Config
+from magnasketch.config import Config, SimConfig
 from magnasketch.errors import UserError
+
+
+def pwm_ratio(sim: SimConfig, kt_N: float, thrust_N: float) -> float:
+    """Motor PWM ratio in [0, 1] at which four motors give ``thrust_N`` (N) in total: the
+    simulator's motor curve (:func:`magnasketch.firmware.power.hover_pwm`, without importing the
+    firmware's compiled kernels, so that a refusal stays instant)."""
+    if sim.motor_model != "quadratic":
+        return thrust_N / (4 * kt_N)
+    a, b, c = sim.motor_thrust_poly_N
+    f = thrust_N / 4 - c
+    return float((-b + math.sqrt(b * b + 4 * a * f)) / (2 * a))
 
 
 @dataclass(frozen=True)
@@ -45,9 +56,6 @@ class BatteryModel:
     @classmethod
     def from_config(cfg_cls, cfg: Config) -> BatteryModel:
         """The battery of ``cfg``'s drone (``[sim]`` cell, ``[battery]``, ``flight.min_battery_V``)."""
-        from magnasketch.firmware.power import hover_pwm
-        from magnasketch.model.equilibrium import in_contact
-
         b, s, m = cfg.battery, cfg.sim, cfg.model
         if not 0.0 <= b.reserve < 0.9:
             raise UserError(f"battery.reserve must be in [0, 0.9), got {b.reserve!r}")
@@ -58,9 +66,11 @@ class BatteryModel:
         if not s.battery_sag_Vps > 0:
             raise UserError(f"sim.battery_sag_Vps must be positive, got {s.battery_sag_Vps!r}")
         weight = m.mass_kg * m.gravity_mps2
-        r_hover = hover_pwm(s, m.kt_N, weight) / 65535.0
-        u_contact = float(in_contact(m, cfg.planning.preload_m)[1].mean())
-        r_draw = hover_pwm(s, m.kt_N, 4.0 * m.kt_N * u_contact) / 65535.0
+        r_hover = pwm_ratio(s, m.kt_N, weight)
+        # drawing: the stylus arm and the board's normal force take up the magnet's pull (the
+        # contact equilibrium needs the hover thrust), except for the paper's constant force
+        extra = m.paper_magnet_force_N if m.contact == "paper" else 0.0
+        r_draw = pwm_ratio(s, m.kt_N, weight + extra)
         scale = (m.mass_kg / b.bare_mass_kg) ** 1.5
         capacity = b.capacity_mAh * 3.6 * b.nominal_V
         return cfg_cls(

@@ -92,8 +92,14 @@ def min_draw_s(drawing: Drawing, cfg: Config) -> float:
     """A lower bound on the time (s) to draw ``drawing``: its strokes at ``planning.speed_mps``,
     the pen-up travel at ``transit_speed_mps`` and a dwell per stroke (no acceleration)."""
     p = cfg.planning
-    return (drawing.pen_down_m / p.speed_mps + drawing.pen_up_m / p.transit_speed_mps
-            + len(drawing.strokes) * p.dwell_s)  # fmt: skip
+    if not drawing.strokes:
+        return 0.0
+    pts = np.concatenate([np.asarray(s, float)[:, :2] for s in drawing.strokes])
+    step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    ends = np.cumsum([len(s) for s in drawing.strokes])[:-1] - 1  # step k joins stroke ends
+    up = float(step[ends].sum())
+    down = float(step.sum()) - up
+    return down / p.speed_mps + up / p.transit_speed_mps + len(drawing.strokes) * p.dwell_s
 
 
 def refuse_early(drawing: Drawing, cfg: Config, battery: BatteryModel) -> None:
