@@ -131,9 +131,10 @@ def fly_parts(
     return results
 
 
-def join_logs(folders: list[Path], out_csv: Path, gap_s: float = 0.0) -> None:
+def join_logs(folders: list[Path], out_csv: Path, gap_s: float = 0.01) -> None:
     """Concatenate the parts' ``log.csv`` files into ``out_csv`` (atomically), each part's time
-    shifted to start ``gap_s`` after the previous one ended (s)."""
+    shifted to start ``gap_s`` (s; default one log period, the swap itself is not timed) after
+    the previous one ended."""
     from magnasketch.fileio import atomic_write_text
 
     lines: list[str] = []
