@@ -111,12 +111,22 @@ def refuse_early(drawing: Drawing, cfg: Config, battery: BatteryModel) -> None:
 
 
 def _refuse(n: float, draw_s: float, battery: BatteryModel, cfg: Config, qual: str = "") -> None:
+    if not math.isfinite(n):
+        _too_small(battery, cfg)
     if n > cfg.battery.max_parts:
         raise UserError(
             f"the drawing takes {qual}{draw_s / 60:.1f} min to draw: {qual}{n} batteries of "
             f"{battery.budget_s / 60:.1f} min, more than battery.max_parts = {cfg.battery.max_parts}; "
             "draw it smaller or simpler, or raise battery.max_parts in a --config file"
         )
+
+
+def _too_small(battery: BatteryModel, cfg: Config) -> None:
+    raise UserError(
+        f"one battery ({battery.budget_s:.0f} s with the reserve) does not cover a part's take-off, "
+        f"moves and landing ({overhead_s(cfg, np.zeros(2), np.zeros(2)):.0f} s) with time to draw: "
+        "check the [sim] battery_* settings and battery.reserve"
+    )
 
 
 def _cum(stroke: np.ndarray) -> np.ndarray:
@@ -206,8 +216,8 @@ def split_plan(drawing: Drawing, cfg: Config, battery: BatteryModel | None = Non
             if flight <= battery.budget_s or end == pos:
                 break
             shrink += flight - battery.budget_s + 1.0
-        if end[0] == pos[0] and end[1] <= pos[1] + 1e-9:
-            raise UserError("cannot split the drawing into parts: battery.reserve leaves no time to draw")
+        if flight > battery.budget_s or (end[0] == pos[0] and end[1] <= pos[1] + 1e-9):
+            _too_small(battery, cfg)
         parts.append(Part(len(parts) + 1, sub, pos, end, sub_s, flight, joins_previous=pos[1] > 0))
         pos, t_pos = end, t_end
     return PartPlan(parts, battery, float(t[-1]) + sum(p.flight_s - p.plan_s for p in parts))

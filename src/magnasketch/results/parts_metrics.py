@@ -4,7 +4,8 @@
 from the parts' logs joined) scored against every stroke, plus ``parts`` (per part: status,
 planned and flown motor time (s), share of a battery, its own coverage and spatial mean against
 its own strokes) and ``joins`` (per part after the first: the ink within :data:`JOIN_RADIUS_M` of
-the point where it resumes). Board frame, metres.
+the point where it resumes, after the best rigid fit of the whole ink onto the strokes, as the
+``aligned_*`` keys: a join is about the ink meeting itself). Board frame, metres.
 """
 
 from __future__ import annotations
@@ -43,9 +44,28 @@ def whole_metrics(log_csv: Path, strokes: Sequence[np.ndarray], flights: Sequenc
                      "battery_share": share(part.flight_s), "coverage": pm.get("coverage"),
                      "spatial_error_mean_m": pm.get("spatial_error_mean_m")})  # fmt: skip
     m["parts"] = rows
-    drawn = drawn_paths(log)
+    drawn = aligned_ink(drawn_paths(log), strokes)
     m["joins"] = [join_metrics(drawn, strokes, xy) for xy in join_points(flights[: len(results)])]
     return m
+
+
+def aligned_ink(drawn: list[np.ndarray], strokes: list[np.ndarray]) -> list[np.ndarray]:
+    """The ink polylines moved by the best rigid fit of all of it onto the strokes (the
+    ``aligned_*`` metrics' fit): the joins are scored on the drawing's continuity, not on where
+    the positioning put the whole drawing, which the whole-drawing metrics score."""
+    from magnasketch.results.alignment import fit_placement
+    from magnasketch.results.metrics import FIT_STEP_M, densify
+
+    ink = [d for d in drawn if len(d) > 1]
+    if not ink or not strokes:
+        return drawn
+    pts = np.vstack([densify(d)[0] for d in ink])
+    sp = np.vstack([densify(np.asarray(s, float)[:, :2])[0] for s in strokes])
+    placed, _ = fit_placement(
+        pts, sp, ink_dense=np.vstack([densify(d, FIT_STEP_M)[0] for d in ink]),
+        strokes_dense=np.vstack([densify(np.asarray(s, float)[:, :2], FIT_STEP_M)[0] for s in strokes]),
+    )  # fmt: skip
+    return [placed.to_strokes(d) for d in ink]
 
 
 def join_points(flights: Sequence[Any]) -> list[tuple[float, float]]:
