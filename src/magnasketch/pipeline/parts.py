@@ -46,7 +46,12 @@ def check_battery(run: DrawRun, drawing: Drawing) -> BatteryModel:
 
 
 def split(run: DrawRun, drawing: Drawing, battery: BatteryModel) -> PartPlan:
-    """The drawing's parts (one if it fits a battery), said before anything flies."""
+    """The drawing's parts (one if it fits a battery), said before anything flies. Split as
+    ``strokes.svg`` stores it, so that a re-run, which reads it back, cuts at the same points."""
+    from magnasketch.drawing import read_strokes_svg
+
+    if drawing.pen_down_m > 0 and run.files["strokes.svg"].is_file():
+        drawing = read_strokes_svg(run.files["strokes.svg"])
     pp = split_plan(drawing, run.cfg, battery)
     if len(pp.parts) == 1:
         p = pp.parts[0]
