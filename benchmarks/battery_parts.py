@@ -38,6 +38,24 @@ def drawing_svg(path: Path) -> None:
     path.write_text(svg)
 
 
+def rescore(folder: Path, cfg) -> dict:  # noqa: ANN001
+    """The whole drawing's metrics from the flown folder's files (the joined log, the strokes,
+    each part's metrics.json), as :func:`magnasketch.results.parts_metrics.whole_metrics` has them."""
+    from types import SimpleNamespace
+
+    from magnasketch.drawing import read_strokes_svg
+    from magnasketch.flight.parts import read_manifest
+    from magnasketch.planning.battery import BatteryModel
+    from magnasketch.results.parts_metrics import whole_metrics
+
+    flights, _ = read_manifest(folder)
+    old = json.loads((folder / "metrics.json").read_text())["parts"]
+    results = [SimpleNamespace(status=p["status"], reason=p["reason"]) for p in old]
+    strokes = read_strokes_svg(folder / "strokes.svg").strokes
+    return whole_metrics(folder / "log.csv", strokes, flights, results,
+                         BatteryModel.from_config(cfg).share)  # fmt: skip
+
+
 def main() -> None:
     from magnasketch.config import load_config
     from magnasketch.pipeline import run_draw
@@ -46,6 +64,8 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("out/bench-battery"))
     ap.add_argument("--speed", type=float, default=0.018, help="planning.speed_mps (m/s)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--score-only", action="store_true",
+                    help="only score the flown --out again (the ink metrics as the code now has them)")
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
     svg = a.out / "long.svg"
@@ -53,9 +73,12 @@ def main() -> None:
     cfg = load_config("cf21", overrides={"planning": {"speed_mps": a.speed},
                                          "sim": {"board_recheck": True}})  # fmt: skip
     t0 = time.perf_counter()
-    res = run_draw(str(svg), a.out / "draw", cfg, seed=a.seed)
-    wall = time.perf_counter() - t0
-    m = res.metrics
+    if a.score_only:
+        m, wall = rescore(a.out / "draw", cfg), json.loads((a.out / "summary.json").read_text())["wall_s"]
+    else:
+        run_draw(str(svg), a.out / "draw", cfg, seed=a.seed)
+        wall = time.perf_counter() - t0
+        m = rescore(a.out / "draw", cfg)
     parts = m.get("parts", [])
     print(f"\n{len(parts)} parts; wall time {wall / 60:.1f} min; peak memory "
           f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")  # fmt: skip
@@ -74,7 +97,9 @@ def main() -> None:
         print(f"  join before part {k} at ({j['xy_m'][0] * 1e3:+.1f}, {j['xy_m'][1] * 1e3:+.1f}) mm: "
               f"coverage {j['coverage'] * 100:.1f} %, stray ink {j['stray_ink_m'] * 1e3:.2f} mm, "
               f"longest gap {j['gap_m'] * 1e3:.1f} mm")  # fmt: skip
-    (a.out / "summary.json").write_text(json.dumps({"wall_s": wall, "metrics": m}, indent=1, default=str))
+    if not a.score_only:
+        (a.out / "summary.json").write_text(json.dumps({"wall_s": wall, "metrics": m}, indent=1,
+                                                       default=str))  # fmt: skip
 
 
 if __name__ == "__main__":
