@@ -95,3 +95,25 @@ def test_a_parking_spot_on_the_board_is_refused() -> None:
         parking_config(cfg)
     fc = parking_config(config()).flight
     assert not fc.land_at_takeoff and tuple(fc.landing_xy_m) == PARK
+
+
+def test_a_drone_put_back_elsewhere_after_the_swap_is_refused(tmp_path: Path) -> None:
+    class Moved:  # the user puts the drone back 10 cm away
+        def __init__(self, backend) -> None:  # noqa: ANN001
+            self.b = backend
+
+        def __getattr__(self, name: str):  # noqa: ANN204
+            return getattr(self.b, name)
+
+        def swap_battery(self) -> None:
+            v = self.b.vehicle
+            v.swap_battery()
+            v.x[0] += 0.1
+            v.reboot()  # stands there, estimate restarted
+
+    cfg = config()
+    parts = two_parts(tmp_path)
+    backend = Moved(make_backend("sim://", cfg, BoardPose(), seed=0, start_xy=PARK))
+    with pytest.raises(UserError, match="from the parking spot"):
+        fly_parts(parts, backend, cfg, ask=lambda q: True, say=lambda s: None)
+    assert not (parts[1].folder / "log.csv").exists()

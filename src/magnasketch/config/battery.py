@@ -36,3 +36,9 @@ class BatteryConfig:
         "board frame: where a drawing in parts takes off and lands, off the board (the battery "
         "is swapped there)",
     )
+    resume_tolerance_m: float = fld(
+        0.03,
+        "m",
+        "after a swap the estimate must be this close to the parking spot before the next part "
+        "takes off (a moved drone, board or positioning system would not join the ink)",
+    )

@@ -58,6 +58,41 @@ def parking_config(cfg: Config) -> Config:
     return dataclasses.replace(cfg, flight=fc)
 
 
+def check_resume(backend: Backend, cfg: Config) -> str:
+    """Before a part after a battery swap, on the ground: connect, reset the estimator and wait
+    for its fix, and check that the drone is where it landed, the parking spot (within
+    ``battery.resume_tolerance_m``, board frame): a positioning system or a board that moved
+    since the last part, or a drone put back elsewhere, would not resume the drawing where it
+    stopped. Returns the line to print; UserError (one line) otherwise."""
+    from magnasketch.flight.backend import Telemetry
+    from magnasketch.flight.preflight import wait_estimator
+
+    backend.connect()
+    try:
+        t_first = backend.clock() + cfg.flight.link_timeout_s
+
+        def tick() -> Telemetry:
+            backend.sleep_until(backend.clock() + 0.01)
+            tel = backend.telemetry()
+            if tel is None and backend.clock() > t_first:
+                raise UserError("no telemetry from the drone after the battery swap: check the link")
+            return tel if tel is not None else Telemetry(t_s=0.0, pos=np.full(3, np.nan))
+
+        tel = wait_estimator(backend, cfg, tick)
+    finally:
+        backend.close()
+    park = np.asarray(cfg.battery.parking_xy_m, float)
+    off = float(np.linalg.norm(tel.pos[:2] - park))
+    tol = cfg.battery.resume_tolerance_m
+    if not off <= tol:
+        raise UserError(
+            f"after the swap the drone is estimated {off * 1e3:.0f} mm from the parking spot "
+            f"(battery.resume_tolerance_m = {tol * 1e3:.0f} mm): put it back where it landed, or "
+            "re-check the board (calibrate-board --recheck) and fly the rest with --from-part"
+        )
+    return f"estimator converged, the drone is {off * 1e3:.0f} mm from the parking spot"
+
+
 def read_manifest(path: Path) -> tuple[list[PartFlight], dict]:
     """The parts listed in ``path`` (a draw folder, its ``parts/`` or ``parts/manifest.json``)."""
     from magnasketch.drawing import read_strokes_svg
@@ -119,6 +154,7 @@ def fly_parts(
             if callable(swap):
                 swap()
                 say("simulator: battery swapped (full charge)")
+            say(f"part {part.index}: " + check_resume(backend, cfg))
         say(f"part {part.index} of {len(parts)}: flying {part.folder}")
         result = fly(part.setpoints, backend, cfg, part.folder, strokes=part.strokes,
                      on_event=on_event or (lambda m: None))  # fmt: skip
