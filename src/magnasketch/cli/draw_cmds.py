@@ -111,7 +111,8 @@ def draw(
 
     Writes strokes.svg, preview.png, reference.csv, trajectory.csv, log.csv, ink.png, metrics.json and
     report.html into the output folder; unchanged stages are reused on a re-run. The drawing
-    options (--board, --fit, --font, ...) are those of 'strokes'."""
+    options (--board, --fit, --font, ...) are those of 'strokes'. A drawing longer than a
+    battery is flown in parts, one battery each, in OUT/parts/ (docs/battery.md)."""
     _draw(input, output, preset, config, uri, seed, horizon, drawing)
 
 
