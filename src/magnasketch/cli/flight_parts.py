@@ -47,6 +47,8 @@ def fly_parts_cmd(target: Path, cfg: Any, pose: Any, *, uri: str, out: Path, yes
     flights, man = read_manifest(target)
     found = target / MANIFEST if (target / MANIFEST).is_file() else target / "parts" / MANIFEST
     draw_dir = (found if target.is_dir() else target).parent.parent
+    if not 1 <= from_part <= len(flights):
+        raise UserError(f"--from-part {from_part}: there are only {len(flights)} parts (1..{len(flights)})")
     pcfg = parking_config(cfg)
     battery = BatteryModel.from_config(cfg)
     typer.echo(f"{len(flights)} parts, one battery each ({battery.line()}):")
