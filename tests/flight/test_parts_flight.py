@@ -114,6 +114,6 @@ def test_a_drone_put_back_elsewhere_after_the_swap_is_refused(tmp_path: Path) ->
     cfg = config()
     parts = two_parts(tmp_path)
     backend = Moved(make_backend("sim://", cfg, BoardPose(), seed=0, start_xy=PARK))
-    with pytest.raises(UserError, match="from the parking spot"):
+    with pytest.raises(UserError, match="from where it landed"):
         fly_parts(parts, backend, cfg, ask=lambda q: True, say=lambda s: None)
     assert not (parts[1].folder / "log.csv").exists()

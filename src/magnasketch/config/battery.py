@@ -39,6 +39,6 @@ class BatteryConfig:
     resume_tolerance_m: float = fld(
         0.03,
         "m",
-        "after a swap the estimate must be this close to the parking spot before the next part "
-        "takes off (a moved drone, board or positioning system would not join the ink)",
+        "after a swap the estimate must be this close to where the last part landed before the "
+        "next part takes off (a moved drone, board or positioning system would not join the ink)",
     )

@@ -58,10 +58,10 @@ def parking_config(cfg: Config) -> Config:
     return dataclasses.replace(cfg, flight=fc)
 
 
-def check_resume(backend: Backend, cfg: Config) -> str:
+def check_resume(backend: Backend, cfg: Config, landed_xy: np.ndarray) -> str:
     """Before a part after a battery swap, on the ground: connect, reset the estimator and wait
-    for its fix, and check that the drone is where it landed, the parking spot (within
-    ``battery.resume_tolerance_m``, board frame): a positioning system or a board that moved
+    for its fix, and check that the drone is where the last part landed it, ``landed_xy`` (board
+    frame, m; within ``battery.resume_tolerance_m``): a positioning system or a board that moved
     since the last part, or a drone put back elsewhere, would not resume the drawing where it
     stopped. Returns the line to print; UserError (one line) otherwise."""
     from magnasketch.flight.backend import Telemetry
@@ -81,16 +81,27 @@ def check_resume(backend: Backend, cfg: Config) -> str:
         tel = wait_estimator(backend, cfg, tick)
     finally:
         backend.close()
-    park = np.asarray(cfg.battery.parking_xy_m, float)
-    off = float(np.linalg.norm(tel.pos[:2] - park))
+    off = float(np.linalg.norm(tel.pos[:2] - np.asarray(landed_xy, float)))
     tol = cfg.battery.resume_tolerance_m
     if not off <= tol:
         raise UserError(
-            f"after the swap the drone is estimated {off * 1e3:.0f} mm from the parking spot "
-            f"(battery.resume_tolerance_m = {tol * 1e3:.0f} mm): put it back where it landed, or "
+            f"after the swap the drone is estimated {off * 1e3:.0f} mm from where it landed "
+            f"(battery.resume_tolerance_m = {tol * 1e3:.0f} mm): put it back there, or "
             "re-check the board (calibrate-board --recheck) and fly the rest with --from-part"
         )
-    return f"estimator converged, the drone is {off * 1e3:.0f} mm from the parking spot"
+    return f"estimator converged, the drone is {off * 1e3:.0f} mm from where it landed"
+
+
+def landed_at(log_csv: Path) -> np.ndarray | None:
+    """The last estimated position (board frame xy, m) in a part's log, None without one."""
+    from magnasketch.flightlog import read_flight_log
+
+    try:
+        xy = read_flight_log(log_csv).cols("est_x", "est_y")
+    except UserError:
+        return None
+    ok = np.all(np.isfinite(xy), axis=1)
+    return xy[ok][-1] if ok.any() else None
 
 
 def read_manifest(path: Path) -> tuple[list[PartFlight], dict]:
@@ -154,7 +165,9 @@ def fly_parts(
             if callable(swap):
                 swap()
                 say("simulator: battery swapped (full charge)")
-            say(f"part {part.index}: " + check_resume(backend, cfg))
+            landed = landed_at(todo[k - 1].folder / "log.csv")
+            if landed is not None:
+                say(f"part {part.index}: " + check_resume(backend, cfg, landed))
         say(f"part {part.index} of {len(parts)}: flying {part.folder}")
         result = fly(part.setpoints, backend, cfg, part.folder, strokes=part.strokes,
                      on_event=on_event or (lambda m: None))  # fmt: skip
