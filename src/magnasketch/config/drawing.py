@@ -55,6 +55,28 @@ class DrawingConfig:
         0.7, "px", "simplify skeleton staircases with this tolerance (pixels)"
     )
     image_dpi: float = fld(96.0, "1/in", "native image resolution for fit 'none'/'shrink'")
+    hatch_spacing_m: float = fld(
+        0.0, "m", "hatch filled SVG shapes and image regions with lines this far apart (0 = off)"
+    )
+    hatch_angle_deg: float = fld(45.0, "deg", "hatch line angle, counter-clockwise from +x")
+    occlude: bool = fld(
+        False, "", "SVG hidden-line removal: later filled shapes hide what they cover"
+    )
+    simplify_detail: bool = fld(
+        True, "", "SVG: drop duplicates and detail finer than the ink width (sim.ink_width_m)"
+    )
+    image_regions: bool = fld(
+        True, "", "images: draw filled regions by their outline, not their skeleton"
+    )
+    image_fill_width_m: float = fld(
+        0.004, "m", "images: a blob wider than this on the board may be a filled region"
+    )
+    image_fill_shape: float = fld(
+        3.0, "1", "images: ... and is one if its area is under this many times its width squared"
+    )
+    image_drop_border_lines: bool = fld(
+        True, "", "images: drop long thin lines touching the border (page frame, ruler)"
+    )
     text_font: str = fld("futural", "", "Hershey single-stroke font for text: inputs")
     text_mode: str = fld(
         "hershey", "", "'hershey' (single-stroke font) or 'skeleton' (paper's route)"

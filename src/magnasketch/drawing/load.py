@@ -49,6 +49,14 @@ class DrawOptions:
     points_y_down: bool
     points_lift_z_m: float
     max_abs_coordinate: float
+    hatch_m: float = 0.0
+    hatch_angle_deg: float = 45.0
+    occlude: bool = False
+    image_regions: bool = True
+    image_fill_width_m: float = 0.004
+    image_fill_shape: float = 3.0
+    drop_border_lines: bool = True
+    dedupe: bool = True
 
     @classmethod
     def from_config(cls, cfg: Config, **overrides: object) -> DrawOptions:
@@ -81,6 +89,14 @@ class DrawOptions:
             points_y_down=d.points_y_down,
             points_lift_z_m=d.points_lift_z_m,
             max_abs_coordinate=d.max_abs_coordinate,
+            hatch_m=d.hatch_spacing_m,
+            hatch_angle_deg=d.hatch_angle_deg,
+            occlude=d.occlude,
+            image_regions=d.image_regions,
+            image_fill_width_m=d.image_fill_width_m,
+            image_fill_shape=d.image_fill_shape,
+            drop_border_lines=d.image_drop_border_lines,
+            dedupe=d.simplify_detail,
         )
         names = {f.name for f in dataclasses.fields(cls)}
         bad = sorted(set(overrides) - names)
@@ -109,7 +125,16 @@ class DrawOptions:
             raise UserError(f"stroke order must be 2opt, greedy or none, got {self.order!r}")
         if not self.curve_tolerance_m > 0:
             raise UserError("curve tolerance must be positive (m)")
-        for name in ("merge_tolerance_m", "simplify_tolerance_m", "min_stroke_length_m"):
+        if not (np.isfinite(self.hatch_angle_deg)):
+            raise UserError(f"hatch angle must be a number of degrees, got {self.hatch_angle_deg!r}")
+        if self.hatch_m > 0 and self.hatch_m < 2e-4:
+            raise UserError(
+                f"hatch spacing {self.hatch_m * 1e3:g} mm is finer than 0.2 mm: give --hatch 2mm or more"
+            )
+        if not self.image_fill_shape > 0:
+            raise UserError(f"image fill shape factor must be positive, got {self.image_fill_shape!r}")
+        for name in ("merge_tolerance_m", "simplify_tolerance_m", "min_stroke_length_m",
+                     "hatch_m", "image_fill_width_m"):  # fmt: skip
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise UserError(f"{name} must be a non-negative number of metres, got {v!r}")
@@ -189,7 +214,8 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
 
         raw = read_svg_polylines(
             Path(arg), (aw, ah), o.curve_tolerance_m, notes, font=o.font,
-            ink_width_m=cfg.sim.ink_width_m,
+            ink_width_m=cfg.sim.ink_width_m, hatch_m=o.hatch_m, hatch_angle_deg=o.hatch_angle_deg,
+            occlude=o.occlude, max_abs=o.max_abs_coordinate,
         )  # fmt: skip
         y_down, mpu = True, PX_M
     elif kind == "image":

@@ -1,28 +1,29 @@
-"""Read any SVG into polylines with vpype/svgelements, after a safety and sanity pre-scan.
+"""Read any SVG into polylines, after a safety and sanity pre-scan.
 
 The pre-scan refuses DTD entity declarations (entity bombs, external entities: nothing is expanded
 or fetched), reports XML syntax errors with their position, turns font-relative lengths (em, ex)
 into pixels (CSS default: 1em = 16 px, 1ex = 8 px) and counts what cannot be drawn.
 Coordinates come back in CSS pixels (1/96 inch), y down.
 
-Fill policy: a shape with a visible stroke draws its stroke's centreline, once; a fill-only shape
-(including SVG's default black fill) draws its outline, except where that outline lies under a
-stroke of another shape (within the larger of its stroke width and the ink width), so an
-outline that a coloured fill shares with a line drawn over it (OpenMoji's colour and line layers)
-is drawn once. A shape with neither fill nor stroke is invisible and not drawn. ``<text>`` is
-drawn in the Hershey single-stroke font at its place and size (:mod:`svg_text`). Images,
-filters, gradients (their shapes' outlines are drawn), masks and clip paths are named in one note.
+The document is walked as a browser paints it (:mod:`svg_walk`: CSS, transforms, viewBoxes,
+nested ``<svg>`` and ``<symbol>`` viewports, ``<use>``), every line is cut at its clip region
+(:mod:`clip`: the root viewport, nested viewports, ``clip-path``) and the fill policy of
+:mod:`fills` decides what is drawn: a stroked shape its centreline once, a fill-only shape its
+outline, optionally hatched, optionally hidden where later fills cover it. ``<text>`` is drawn
+in the Hershey single-stroke font at its place and size (:mod:`svg_text`). Images, filters,
+gradients (their shapes' outlines are drawn) and masks are named in one note.
 """
 
 from __future__ import annotations
 
 import re
-import warnings
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+import shapely
 
 from magnasketch.errors import UserError
 
@@ -134,8 +135,8 @@ def _unsupported(root: ET.Element, tags: dict[str, int]) -> list[str]:
         out.append(f"filter effects (blur, shadow) on {n_filter} element(s): drawn as sharp outlines")
     if n_url_fill:
         out.append(f"gradient or pattern fills on {n_url_fill} element(s): only their outlines are drawn")
-    if tags.get("clipPath") or tags.get("mask"):
-        out.append("clip paths and masks: clipped shapes are drawn whole")
+    if tags.get("mask"):
+        out.append(f"{tags['mask']} mask(s): masked shapes are drawn unmasked")
     return out
 
 
@@ -146,18 +147,27 @@ def read_svg_polylines(
     notes: list[str],
     font: str = "futural",
     ink_width_m: float = 0.001,
+    hatch_m: float = 0.0,
+    hatch_angle_deg: float = 45.0,
+    occlude: bool = False,
+    max_abs: float = 1e9,
 ) -> list[np.ndarray]:
-    """Polylines (px, y down) of every visible drawable element, by the fill policy of the module
-    docstring; ``notes`` gets one line naming what is not drawn and one on the text drawn.
+    """Polylines (px, y down) of every visible drawable element, by the fill policy of
+    :mod:`fills`, cut at their clip regions; ``notes`` gets one line naming what is not drawn,
+    one on the text drawn and one on the clipping, hatching and hidden lines.
 
     Curves are cut so that, once scaled to fill ``drawable_m``, no segment is longer than
     ``curve_tol_m``. ``font``: the Hershey font for ``<text>`` (futural if not a Hershey name).
     ``ink_width_m``: the line the stylus draws, the least distance at which a fill outline counts
-    as lying under a stroke.
+    as lying under a stroke. ``hatch_m``: hatch filled shapes with lines this far apart on the
+    board (0 = outlines only) at ``hatch_angle_deg``; ``occlude``: later fills hide earlier lines.
+    ``max_abs``: refuse coordinates (px) beyond this, before any clipping.
     """
-    import vpype as vp
+    from HersheyFonts import HersheyFonts
 
-    from magnasketch.drawing.svg_text import flatten_text_elements, svg_text_strokes
+    from magnasketch.drawing.fills import FillOptions, resolve
+    from magnasketch.drawing.svg_style import viewbox
+    from magnasketch.drawing.svg_walk import Scope, Walker
 
     try:
         data = path.read_bytes()
@@ -171,101 +181,104 @@ def read_svg_polylines(
         if isinstance(el.tag, str):
             tags[_local(el.tag)] = tags.get(_local(el.tag), 0) + 1
     skipped = _unsupported(root, tags)
-    changed = _symbols_into_defs(root)
-    changed = _font_relative_to_px(root) or changed
-    n_text = flatten_text_elements(root) if tags.get("text") else 0
-    doc = _serialise(root) if changed or tags.get("text") else None
+    _font_relative_to_px(root)
     page = _page_px(root)
     q = 1.0
     m_per_px = None
     if page is not None:
         m_per_px = min(drawable_m[0] / page[0], drawable_m[1] / page[1])
         q = max(curve_tol_m / m_per_px, 1e-6 * max(page))
-    shapes = _read(vp, path, q, doc)
-    if shapes.lines:
-        allp = np.concatenate(shapes.lines)
-        ext = float(np.ptp(allp, axis=0).max()) if len(allp) > 1 else 0.0
-        want = ext * curve_tol_m / max(min(drawable_m), 1e-9)
-        if np.isfinite(ext) and ext > 0 and want < q / 4:
-            shapes = _read(vp, path, want, doc)  # content much smaller than the page: finer curves
-    text_lines: list[np.ndarray] = []
-    if n_text:
-        from HersheyFonts import HersheyFonts
+    hershey = font if font in HersheyFonts().default_font_names else "futural"
 
-        hershey = font if font in HersheyFonts().default_font_names else "futural"
-        text_lines, drawn = svg_text_strokes(doc or "", hershey, notes)
-        if drawn:
-            notes.append(
-                f"{len(drawn)} <text> element(s) drawn in the single-stroke font {hershey} at "
-                "their place and size (a text's tspans are joined into one line)"
-            )
-    lines = shapes.resolve(ink_width_m / m_per_px if m_per_px else 0.0, skipped) + text_lines
+    def walk(step: float, text_notes: list[str]) -> Walker:
+        w = Walker(root, step, hershey, text_notes)
+        if page is None:
+            w.run(np.eye(3), (), 100.0, 100.0)
+            return w
+        m, (vw, vh) = viewbox(root.get("viewBox"), root.get("preserveAspectRatio"), *page)
+        w.scopes.append(Scope(np.eye(3), rect=(0.0, 0.0, page[0], page[1])))
+        w.run(m, (0,), vw, vh)
+        return w
+
+    with np.errstate(all="ignore"), _geometry_errors(path):
+        text_notes: list[str] = []
+        walker = walk(q, text_notes)
+        if walker.items:
+            allp = np.concatenate([ln for it in walker.items for ln in it.lines])
+            ext = float(np.ptp(allp, axis=0).max()) if len(allp) > 1 else 0.0
+            want = ext * curve_tol_m / max(min(drawable_m), 1e-9)
+            if np.isfinite(ext) and ext > 0 and want < q / 4:  # content much smaller than the page
+                text_notes = []
+                walker = walk(want, text_notes)
+                m_per_px = min(drawable_m) / ext if m_per_px is None else m_per_px
+        if m_per_px is None and walker.items:
+            allp = np.concatenate([ln for it in walker.items for ln in it.lines])
+            ext = float(np.ptp(allp, axis=0).max()) if len(allp) > 1 else 0.0
+            m_per_px = min(drawable_m) / ext if np.isfinite(ext) and ext > 0 else None
+        if walker.items:
+            _check_coordinates(path, walker.items, max_abs)
+        px = 1.0 / m_per_px if m_per_px else 0.0
+        opts = FillOptions(hatch_m * px, hatch_angle_deg, occlude, ink_width_m * px)
+        res = resolve(walker, opts)
+    notes.extend(text_notes)
+    if walker.texts:
+        notes.append(
+            f"{len(walker.texts)} <text> element(s) drawn in the single-stroke font {hershey} at "
+            "their place and size (a text's tspans are joined into one line)"
+        )
+    if walker.invisible:
+        skipped.append(f"{walker.invisible} shape(s) with neither fill nor stroke (invisible)")
+    if walker.unclipped_refs:
+        skipped.append(f"{walker.unclipped_refs} clip-path reference(s) to no <clipPath>: drawn unclipped")
+    done = []
+    if res.clipped:
+        away = f", {res.clipped_away} of them entirely" if res.clipped_away else ""
+        done.append(f"{res.clipped} element(s) cut at their clip path or viewport{away}, as a browser shows them")
+    if res.hatched:
+        done.append(f"{res.hatched} filled shape(s) hatched every {hatch_m * 1e3:g} mm at {hatch_angle_deg:g} deg")
+    if res.occluded:
+        done.append(f"{res.occluded} element(s) partly or wholly hidden by filled shapes drawn over them")
+    if done:
+        notes.append("; ".join(done))
     if skipped:
         notes.append("not drawn: " + "; ".join(skipped))
+    lines = [ln for ln in res.lines if len(ln)]
     if not lines:
         why = f" ({'; '.join(skipped)})" if skipped else ""
+        if res.clipped_away:
+            why = f" (its {res.clipped_away} element(s) lie outside their clip region or viewport)"
         raise UserError(
             f"{path} has nothing drawable{why}: it needs visible paths, lines, shapes or text"
         )
     return lines
 
 
+@contextmanager
+def _geometry_errors(path: Path) -> Iterator[None]:
+    """Turn the numeric failures of odd geometry into one UserError line."""
+    try:
+        yield
+    except UserError:
+        raise
+    except (ValueError, FloatingPointError, OverflowError, ArithmeticError, RecursionError,
+            np.linalg.LinAlgError, shapely.errors.ShapelyError) as e:  # fmt: skip
+        raise UserError(
+            f"{path}: cannot interpret the SVG geometry ({type(e).__name__}: {_one_line(e)}); "
+            "open it in a browser to check it, and re-export it as plain SVG"
+        ) from None
+
+
+def _check_coordinates(path: Path, items: list, max_abs: float) -> None:
+    """UserError if any coordinate is not finite or beyond ``max_abs`` (as clean_strokes)."""
+    from magnasketch.drawing.geometry import clean_strokes
+
+    allp = np.concatenate([ln for it in items for ln in it.lines])
+    if not np.isfinite(allp).all() or np.abs(allp).max() > max_abs:
+        clean_strokes([allp], str(path), max_abs)  # raises the one-line error
+
+
 def _one_line(e: BaseException) -> str:
     return " ".join(str(e).split())[:200]
-
-
-def _serialise(root: ET.Element) -> str:
-    ET.register_namespace("", SVG_NS)
-    ET.register_namespace("xlink", "http://www.w3.org/1999/xlink")
-    return ET.tostring(root, encoding="unicode")
-
-
-def _symbols_into_defs(root: ET.Element) -> bool:
-    """svgelements draws a ``<symbol>`` outside ``<defs>`` where it stands (it should only be
-    drawn through ``<use>``): move such symbols into a ``<defs>``. True if any moved."""
-    moves = [
-        (parent, child)
-        for parent in root.iter()
-        if isinstance(parent.tag, str) and _local(parent.tag) != "defs"
-        for child in list(parent)
-        if isinstance(child.tag, str) and _local(child.tag) == "symbol"
-    ]
-    if not moves:
-        return False
-    defs = ET.SubElement(root, f"{{{SVG_NS}}}defs" if root.tag.startswith("{") else "defs")
-    for parent, child in moves:
-        parent.remove(child)
-        defs.append(child)
-    return True
-
-
-_NONE = (None, "none", "transparent")
-
-
-@dataclass
-class _Shapes:
-    """The polylines read, by kind: ``stroked`` (centrelines, with the widest stroke in px),
-    ``fill_only`` (outlines) and the number of invisible shapes left out."""
-
-    stroked: list[np.ndarray]
-    fill_only: list[np.ndarray]
-    stroke_px: float
-    invisible: int
-
-    @property
-    def lines(self) -> list[np.ndarray]:
-        return self.stroked + self.fill_only
-
-    def resolve(self, ink_px: float, skipped: list[str]) -> list[np.ndarray]:
-        """The lines to draw: every stroke, and the fill outlines minus their parts that lie under
-        a stroke (within the larger of the widest stroke and ``ink_px``); ``skipped`` gets the
-        invisible shapes."""
-        if self.invisible:
-            skipped.append(f"{self.invisible} shape(s) with neither fill nor stroke (invisible)")
-        fills = self.fill_only
-        if self.stroked and fills:
-            fills = drop_covered(fills, self.stroked, max(self.stroke_px, ink_px))
-        return self.stroked + fills
 
 
 def _resample(a: np.ndarray, step: float) -> np.ndarray:
@@ -305,38 +318,3 @@ def drop_covered(
             if len(run) > 1 and float(np.hypot(*np.ptp(run, axis=0))) > tol:
                 out.append(simplify(run, step / 4))
     return out
-
-
-def _read(vp, path: Path, q: float, text: str | None = None) -> _Shapes:
-    import io
-
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # scipy quad round-off chatter on degenerate curves
-            src = io.StringIO(text) if text is not None else str(path)
-            doc = vp.read_svg_by_attributes(src, ["stroke", "fill", "stroke-width"],
-                                            quantization=q, crop=False)  # fmt: skip
-    except UserError:
-        raise
-    except ET.ParseError as e:
-        raise UserError(f"{path} is not well-formed XML ({e})") from None
-    except Exception as e:  # noqa: BLE001  (svgelements raises many types on odd input)
-        what = f"{type(e).__name__}: {_one_line(e)}" if _one_line(e) else type(e).__name__
-        raise UserError(
-            f"{path}: cannot interpret the SVG geometry ({what}); open it in a browser to check "
-            "it, and re-export it as plain SVG"
-        ) from None
-    shapes = _Shapes([], [], 0.0, 0)
-    for layer in doc.layers.values():
-        md = {**doc.metadata, **layer.metadata}  # vpype subtracts the <svg>-level values
-        stroked = md.get("svg_stroke") not in _NONE
-        filled = md.get("svg_fill", "black") not in _NONE
-        lines = [np.column_stack([ln.real, ln.imag]).astype(np.float64) for ln in layer if len(ln)]
-        if stroked:
-            shapes.stroked.extend(lines)
-            shapes.stroke_px = max(shapes.stroke_px, float(md.get("vp_pen_width", 0.0) or 0.0))
-        elif filled:
-            shapes.fill_only.extend(lines)
-        else:
-            shapes.invisible += len(lines)
-    return shapes
