@@ -32,28 +32,30 @@ def clean_strokes(
     Single points are kept as a zero-length two-point stroke (a dot). ``what`` names the input
     in error messages.
     """
-    out = []
-    for s in strokes:
-        a = np.asarray(s, dtype=np.float64).reshape(-1, 2)
-        if len(a) == 0:
-            continue
-        if not np.isfinite(a).all():
-            raise UserError(
-                f"{what} has coordinates that are not finite numbers (NaN or infinity): fix or remove them"
-            )
-        if np.abs(a).max() > max_abs:
-            raise UserError(
-                f"{what} has coordinates beyond {max_abs:g} (e.g. {np.abs(a).max():.3g}): "
-                "rescale the input to sensible units"
-            )
-        if len(a) > 1:
-            keep = np.ones(len(a), bool)
-            keep[1:] = np.any(np.diff(a, axis=0) != 0, axis=1)
-            a = a[keep]
-        if len(a) == 1:
-            a = np.vstack([a, a])
-        out.append(a)
-    return out
+    arrs = [np.asarray(s, dtype=np.float64).reshape(-1, 2) for s in strokes]
+    arrs = [a for a in arrs if len(a)]
+    if not arrs:
+        return []
+    allp = np.concatenate(arrs)
+    if not np.isfinite(allp).all():
+        raise UserError(
+            f"{what} has coordinates that are not finite numbers (NaN or infinity): fix or remove them"
+        )
+    big = float(np.abs(allp).max())
+    if big > max_abs:
+        raise UserError(
+            f"{what} has coordinates beyond {max_abs:g} (e.g. {big:.3g}): "
+            "rescale the input to sensible units"
+        )
+    n = np.array([len(a) for a in arrs])
+    first = np.zeros(len(allp), bool)
+    first[np.cumsum(n) - n] = True
+    keep = first.copy()
+    keep[1:] |= np.any(allp[1:] != allp[:-1], axis=1)
+    owner = np.repeat(np.arange(len(arrs)), n)
+    kept = np.bincount(owner[keep], minlength=len(arrs))
+    parts = np.split(allp[keep], np.cumsum(kept)[:-1])
+    return [p if len(p) > 1 else np.vstack([p, p]) for p in parts]
 
 
 def bbox(strokes: Sequence[np.ndarray]) -> tuple[float, float, float, float]:

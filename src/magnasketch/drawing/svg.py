@@ -181,7 +181,8 @@ def read_svg_polylines(
         if isinstance(el.tag, str):
             tags[_local(el.tag)] = tags.get(_local(el.tag), 0) + 1
     skipped = _unsupported(root, tags)
-    _font_relative_to_px(root)
+    if re.search(rb"\d\s*(r?em|ex)\b", data):
+        _font_relative_to_px(root)
     page = _page_px(root)
     q = 1.0
     m_per_px = None

@@ -18,6 +18,8 @@ PROPS = ("fill", "stroke", "stroke-width", "fill-rule", "clip-rule", "visibility
          "clip-path", "filter", "mask", "overflow")  # fmt: skip
 INHERITED = ("fill", "stroke", "stroke-width", "fill-rule", "clip-rule", "visibility",
              "fill-opacity", "stroke-opacity", "color", "font-size", "text-anchor")  # fmt: skip
+_PROPS = frozenset(PROPS)
+_INHERITED = frozenset(INHERITED)
 ROOT_STYLE = {"fill": "black", "stroke": "none", "stroke-width": "1", "fill-rule": "nonzero",
               "clip-rule": "nonzero", "visibility": "visible", "color": "black",
               "font-size": 16.0, "text-anchor": "start"}  # fmt: skip
@@ -76,6 +78,7 @@ class Css:
 
     def __init__(self, root: ET.Element) -> None:
         self.rules: list[tuple[tuple[int, int, int, int], str, set[str], str, dict]] = []
+        self.cache: dict[tuple, tuple[dict, dict]] = {}  # computed styles, see computed()
         n = 0
         for el in root.iter():
             if local(el.tag) != "style":
@@ -112,13 +115,17 @@ class Css:
 def computed(el: ET.Element, tag: str, parent: dict, css: Css) -> dict:
     """The style of ``el``: inherited values of ``parent``, then presentation attributes, CSS
     rules and the ``style`` attribute; font-size in user units (float), currentColor resolved."""
-    own: dict[str, str] = {k: v for k in PROPS if (v := el.get(k)) is not None}
+    own: dict[str, str] = {k: v for k, v in el.attrib.items() if k in _PROPS}
     if css.rules:
         own.update(css.matching(el, tag))
     st = el.get("style")
     if st:
         own.update({k: v for k, v in parse_decls(st).items() if k in PROPS})
-    out = {k: parent[k] for k in INHERITED if k in parent}
+    key = (id(parent), tuple(own.items()))
+    hit = css.cache.get(key)
+    if hit is not None and hit[0] is parent:
+        return hit[1]
+    out = {k: v for k, v in parent.items() if k in _INHERITED}
     for k, v in own.items():
         if v == "inherit":
             if k in parent:
@@ -132,17 +139,20 @@ def computed(el: ET.Element, tag: str, parent: dict, css: Css) -> dict:
     for k in ("fill", "stroke"):
         if str(out.get(k, "")).strip().lower() == "currentcolor":
             out[k] = out.get("color", "black")
+    if len(css.cache) > 4096:
+        css.cache.clear()
+    css.cache[key] = (parent, out)
     return out
 
 
 def is_none(v: object) -> bool:
     """A fill or stroke that paints nothing."""
-    return v is None or str(v).strip().lower() in ("none", "transparent", "")
+    return v is None or v == "none" or str(v).strip().lower() in ("none", "transparent", "")
 
 
 def opacity_zero(v: object) -> bool:
     """An opacity that makes the paint invisible."""
-    if v is None:
+    if v is None or v == "1":
         return False
     x = length(str(v).rstrip("%"))
     if x is None:

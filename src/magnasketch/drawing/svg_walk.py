@@ -26,6 +26,8 @@ NOT_DRAWN = {"defs", "symbol", "clipPath", "mask", "pattern", "marker", "linearG
              "radialGradient", "filter", "style", "title", "desc", "metadata", "script",
              "font", "font-face", "foreignObject", "image", "view", "cursor"}  # fmt: skip
 GEOMETRY = ("x", "y", "width", "height", "rx", "ry", "cx", "cy", "r", "x1", "y1", "x2", "y2")
+_GEOMETRY = frozenset(GEOMETRY)
+_HORIZONTAL = frozenset(("x", "width", "cx", "rx", "x1", "x2"))
 MAX_ELEMENTS = 1_000_000  # drawn elements, <use> copies included (nested uses multiply)
 MAX_USE_DEPTH = 24
 _URL = re.compile(r"url\(\s*['\"]?#([^'\")\s]+)['\"]?\s*\)")
@@ -77,6 +79,7 @@ class Walker:
         self.texts: list[str] = []
         self.unclipped_refs = 0
         self._count = 0
+        self._local: dict[int, tuple[np.ndarray, list[Item]]] = {}  # items still in user units
 
     def run(self, ctm: np.ndarray, clips: tuple[int, ...], vw: float, vh: float) -> None:
         """Walk the root's children (the root's own viewport already in ``ctm`` and ``clips``)."""
@@ -85,6 +88,13 @@ class Walker:
             return
         for child in self.root:
             self.walk(child, ctm, style, clips, vw, vh, ())
+        for m, items in self._local.values():  # to page px, one matrix product per transform
+            lines = [ln for it in items for ln in it.lines]
+            n = np.cumsum([len(ln) for ln in lines])[:-1]
+            pts = iter(np.split(sty.apply(m, np.concatenate(lines)), n))
+            for it in items:
+                it.lines = [next(pts) for _ in it.lines]
+        self._local.clear()
 
     def _ref(self, el: ET.Element) -> ET.Element | None:
         href = el.get("href") or el.get("{http://www.w3.org/1999/xlink}href") or ""
@@ -108,8 +118,9 @@ class Walker:
         if style.get("display") == "none" or sty.opacity_zero(style.get("opacity")):
             return
         em = float(style.get("font-size", 16.0))
-        if tag != "svg":
-            ctm = ctm @ sty.transform(el.get("transform"))
+        tr = el.get("transform")
+        if tr and tag != "svg":
+            ctm = ctm @ sty.transform(tr)
         cp = style.get("clip-path")
         if cp and cp != "none":
             m = _URL.search(cp)
@@ -186,20 +197,20 @@ class Walker:
     def _geometry(self, el: ET.Element, vw: float, vh: float, em: float) -> dict:
         diag = math.hypot(vw, vh) / math.sqrt(2)
         out: dict[str, float | str | None] = {}
-        for k in GEOMETRY:
-            v = el.get(k)
-            if v is not None:
-                ref = vw if k in ("x", "width", "cx", "rx", "x1", "x2") else vh
-                out[k] = sty.length(v, diag if k == "r" else ref, em)
-        out["d"] = el.get("d")
-        out["points"] = el.get("points")
+        for k, v in el.attrib.items():
+            if k in _GEOMETRY:
+                ref = vw if k in _HORIZONTAL else diag if k == "r" else vh
+                out[k] = sty.length(v, ref, em)
+            elif k == "d" or k == "points":
+                out[k] = v
         return out
 
     def _shape(self, el: ET.Element, tag: str, ctm: np.ndarray, style: dict,
                clips: tuple[int, ...], vw: float, vh: float, em: float) -> None:  # fmt: skip
         if style.get("visibility") in ("hidden", "collapse"):
             return
-        scale = math.sqrt(abs(float(np.linalg.det(ctm[:2, :2]))))
+        a, b, c, d = ctm[0, 0], ctm[0, 1], ctm[1, 0], ctm[1, 1]
+        scale = math.sqrt(abs(float(a * d - b * c)))
         if not (scale > 0 and math.isfinite(scale)):
             return
         subs = shape_subpaths(tag, self._geometry(el, vw, vh, em), self.step / scale)
@@ -215,10 +226,11 @@ class Walker:
             return
         if tag in ("line", "polyline"):
             filled = filled and tag == "polyline" and not stroked
-        lines = [sty.apply(ctm, p) for p, _ in subs]
-        self.items.append(Item(lines, [c for _, c in subs], filled, stroked,
-                               (sw or 0.0) * scale if stroked else 0.0,
-                               str(style.get("fill-rule", "nonzero")), clips))  # fmt: skip
+        item = Item([p for p, _ in subs], [c for _, c in subs], filled, stroked,
+                    (sw or 0.0) * scale if stroked else 0.0,
+                    str(style.get("fill-rule", "nonzero")), clips)  # fmt: skip
+        self.items.append(item)
+        self._local.setdefault(id(ctm), (ctm, []))[1].append(item)
 
     def _text(self, el: ET.Element, ctm: np.ndarray, style: dict, clips: tuple[int, ...],
               vw: float, vh: float, em: float) -> None:  # fmt: skip
@@ -232,9 +244,10 @@ class Walker:
         local = text_polylines(text, x, y, em, str(style.get("text-anchor", "start")),
                                self.font, self.notes)  # fmt: skip
         if local:
-            lines = [sty.apply(ctm, p) for p in local]
-            self.items.append(Item(lines, [False] * len(lines), False, True, 0.0, "nonzero",
-                                   clips, kind="text"))  # fmt: skip
+            item = Item(local, [False] * len(local), False, True, 0.0, "nonzero", clips,
+                        kind="text")  # fmt: skip
+            self.items.append(item)
+            self._local.setdefault(id(ctm), (ctm, []))[1].append(item)
             self.texts.append(text)
 
     def clip_shapes(self, scope: Scope, extra: np.ndarray) -> list[tuple[list[np.ndarray], str]]:
