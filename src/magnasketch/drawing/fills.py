@@ -71,8 +71,9 @@ def resolve(walker, opts: FillOptions) -> FillResult:  # noqa: ANN001  (svg_walk
     need_poly = opts.hatch_px > 0 or opts.occlude
     drawn: list[list[np.ndarray]] = []
     polys: list[BaseGeometry | None] = []
-    for it in items:
-        region, rect = regions.region(it.clips)
+    inside = _inside_rects(items, regions)
+    for it, ok in zip(items, inside, strict=True):
+        region, rect = (None, None) if ok else regions.region(it.clips)
         if it.stroked:
             lines = it.lines
         else:
@@ -103,6 +104,26 @@ def resolve(walker, opts: FillOptions) -> FillResult:  # noqa: ANN001  (svg_walk
         fills = drop_covered(fills, strokes, max(widest, opts.ink_px))
     res.lines = [ln for it, d in zip(items, drawn, strict=True) if it.stroked for ln in d] + fills
     return res
+
+
+def _inside_rects(items, regions: Regions) -> np.ndarray:  # noqa: ANN001
+    """Per item: True when its clip region is a rectangle holding all of it (nothing to cut)."""
+    out = np.zeros(len(items), bool)
+    by: dict[tuple[int, ...], list[int]] = {}
+    for i, it in enumerate(items):
+        by.setdefault(it.clips, []).append(i)
+    for clips, idx in by.items():
+        region, rect = regions.region(clips)
+        if region is None:
+            out[idx] = True
+            continue
+        if rect is None:
+            continue
+        bb = np.array([items[i].bbox for i in idx])
+        lo, lo_y, hi, hi_y = bb.T
+        ok = (lo >= rect[0]) & (lo_y >= rect[1]) & (hi <= rect[2]) & (hi_y <= rect[3])
+        out[np.asarray(idx)[ok]] = True
+    return out
 
 
 def _occlude(drawn: list[list[np.ndarray]], polys: list[BaseGeometry | None],

@@ -270,6 +270,13 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
         what=what,
     )
     strokes = ordering.merge_strokes(strokes, o.merge_tolerance_m)
+    if kind == "svg" and o.dedupe:
+        from magnasketch.drawing.complexity import simplify_detail
+
+        simp = simplify_detail(strokes, cfg.sim.ink_width_m)
+        strokes = simp.strokes
+        if (line := simp.note(cfg.sim.ink_width_m)) is not None:
+            notes.append(line)
     if o.simplify_tolerance_m > 0:
         strokes = [geometry.simplify(s, o.simplify_tolerance_m) for s in strokes]
     n_before = len(strokes)

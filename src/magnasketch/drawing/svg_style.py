@@ -125,7 +125,7 @@ def computed(el: ET.Element, tag: str, parent: dict, css: Css) -> dict:
     hit = css.cache.get(key)
     if hit is not None and hit[0] is parent:
         return hit[1]
-    out = {k: v for k, v in parent.items() if k in _INHERITED}
+    out = {k: v for k, v in parent.items() if isinstance(k, str) and k in _INHERITED}
     for k, v in own.items():
         if v == "inherit":
             if k in parent:

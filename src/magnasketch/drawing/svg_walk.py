@@ -45,6 +45,7 @@ class Item:
     fill_rule: str
     clips: tuple[int, ...]  # indices into Walker.scopes, all of which apply
     kind: str = "shape"  # "shape" or "text"
+    bbox: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # page px, set by the walk
 
 
 @dataclass
@@ -90,10 +91,14 @@ class Walker:
             self.walk(child, ctm, style, clips, vw, vh, ())
         for m, items in self._local.values():  # to page px, one matrix product per transform
             lines = [ln for it in items for ln in it.lines]
-            n = np.cumsum([len(ln) for ln in lines])[:-1]
-            pts = iter(np.split(sty.apply(m, np.concatenate(lines)), n))
-            for it in items:
+            n = np.cumsum([len(ln) for ln in lines])
+            allp = sty.apply(m, np.concatenate(lines))
+            pts = iter(np.split(allp, n[:-1]))
+            first = np.r_[0, n[:-1]][np.r_[0, np.cumsum([len(it.lines) for it in items])[:-1]]]
+            lo, hi = np.minimum.reduceat(allp, first), np.maximum.reduceat(allp, first)
+            for k, it in enumerate(items):
                 it.lines = [next(pts) for _ in it.lines]
+                it.bbox = (lo[k, 0], lo[k, 1], hi[k, 0], hi[k, 1])
         self._local.clear()
 
     def _ref(self, el: ET.Element) -> ET.Element | None:
@@ -216,21 +221,31 @@ class Walker:
         subs = shape_subpaths(tag, self._geometry(el, vw, vh, em), self.step / scale)
         if not subs:
             return
-        filled = not sty.is_none(style.get("fill")) and not sty.opacity_zero(
-            style.get("fill-opacity"))
-        sw = sty.length(style.get("stroke-width", "1"), math.hypot(vw, vh) / math.sqrt(2), em)
-        stroked = (not sty.is_none(style.get("stroke")) and sw is not None and sw > 0
-                   and not sty.opacity_zero(style.get("stroke-opacity")))  # fmt: skip
+        filled, stroked, sw = self._paint(style, vw, vh, em)
         if not filled and not stroked:
             self.invisible += 1
             return
-        if tag in ("line", "polyline"):
-            filled = filled and tag == "polyline" and not stroked
         item = Item([p for p, _ in subs], [c for _, c in subs], filled, stroked,
                     (sw or 0.0) * scale if stroked else 0.0,
                     str(style.get("fill-rule", "nonzero")), clips)  # fmt: skip
         self.items.append(item)
         self._local.setdefault(id(ctm), (ctm, []))[1].append(item)
+
+    @staticmethod
+    def _paint(style: dict, vw: float, vh: float, em: float) -> tuple[bool, bool, float]:
+        """(filled, stroked, stroke width in user units) of a computed style, kept in it."""
+        key = ("_paint", vw, vh, em)
+        hit = style.get(key)
+        if hit is not None:
+            return hit
+        filled = not sty.is_none(style.get("fill")) and not sty.opacity_zero(
+            style.get("fill-opacity"))
+        sw = sty.length(style.get("stroke-width", "1"), math.hypot(vw, vh) / math.sqrt(2), em)
+        stroked = (not sty.is_none(style.get("stroke")) and sw is not None and sw > 0
+                   and not sty.opacity_zero(style.get("stroke-opacity")))  # fmt: skip
+        out = (filled, stroked, float(sw or 0.0))
+        style[key] = out
+        return out
 
     def _text(self, el: ET.Element, ctm: np.ndarray, style: dict, clips: tuple[int, ...],
               vw: float, vh: float, em: float) -> None:  # fmt: skip
