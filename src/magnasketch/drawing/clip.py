@@ -39,7 +39,8 @@ def fill_region(rings: Sequence[np.ndarray], rule: str) -> BaseGeometry:
     if len(rings) == 1:
         return _polygonal(Polygon(rings[0]))
     closed = [r if np.array_equal(r[0], r[-1]) else np.vstack([r, r[:1]]) for r in rings]
-    faces = list(shapely.polygonize(shapely.union_all([LineString(r) for r in closed])).geoms)
+    edges = shapely.get_parts(shapely.union_all([LineString(r) for r in closed]))
+    faces = list(shapely.get_parts(shapely.polygonize(edges)))
     if not faces:
         return Polygon()
     pts = np.array([f.representative_point().coords[0] for f in faces])

@@ -188,6 +188,32 @@ def _kind(spec: str) -> tuple[str, Path | str]:
     )
 
 
+def _image(
+    path: Path, o: DrawOptions, drawable_m: tuple[float, float], ink_m: float, notes: list[str]
+) -> list[np.ndarray]:
+    """Strokes (px, y down) of an image: line art by skeleton, filled regions by outline (see
+    :mod:`regions`), with the board lengths of ``o`` turned into pixels at the scale the fit
+    will give."""
+    from magnasketch.drawing.raster import ink_mask, load_grey
+    from magnasketch.drawing.regions import RegionOptions, image_lines
+
+    ink = ink_mask(load_grey(path), o.threshold, o.invert, str(path))
+    h, w = ink.shape
+    native = 0.0254 / o.image_dpi
+    contain = min(drawable_m[0] / w, drawable_m[1] / h)
+    m_px = {"none": native, "shrink": min(native, contain)}.get(o.fit, contain)
+    ropts = RegionOptions(
+        regions=o.image_regions,
+        fill_width_px=max(o.image_fill_width_m, ink_m) / m_px,
+        fill_shape=o.image_fill_shape,
+        hatch_px=o.hatch_m / m_px,
+        hatch_angle_deg=o.hatch_angle_deg,
+        drop_border=o.drop_border_lines,
+    )
+    return image_lines(ink, ropts, notes, o.skeleton, o.spur_px, o.min_blob_px, o.smooth_px,
+                       str(path))  # fmt: skip
+
+
 def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawing, list[str]]:
     """Like :func:`load_drawing`, also returning notes for the user (skipped text, missing
     glyphs, shapes scaled to fit)."""
@@ -219,11 +245,7 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
         )  # fmt: skip
         y_down, mpu = True, PX_M
     elif kind == "image":
-        from magnasketch.drawing.raster import image_strokes
-
-        raw = image_strokes(
-            Path(arg), o.threshold, o.invert, o.skeleton, o.spur_px, o.min_blob_px, o.smooth_px
-        )
+        raw = _image(Path(arg), o, (aw, ah), cfg.sim.ink_width_m, notes)
         y_down, mpu = True, 0.0254 / o.image_dpi
     elif kind == "points":
         from magnasketch.drawing.points import point_list
