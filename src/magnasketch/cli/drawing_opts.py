@@ -78,6 +78,45 @@ FontOpt = typer.Option(
     help="Text font: a Hershey font (futural, scripts, ...) or, with --text-mode skeleton, a .ttf.",
 )
 TextModeOpt = typer.Option(None, "--text-mode", help="Text: hershey or skeleton (the paper's).")
+HatchOpt = typer.Option(
+    None,
+    "--hatch",
+    help="Fill policy: by default a stroked SVG shape draws its stroke's centreline once and a "
+    "fill-only shape (or a filled region of an image) its outline; --hatch 3mm also fills them "
+    "with lines this far apart (drawing.hatch_spacing_m; 0 = off).",
+)
+HatchAngleOpt = typer.Option(
+    None, "--hatch-angle", help="Hatch line angle, deg counter-clockwise (drawing.hatch_angle_deg)."
+)
+OccludeOpt = typer.Option(
+    None,
+    "--occlude/--no-occlude",
+    help="SVG hidden-line removal: what a later filled shape covers is not drawn (drawing.occlude).",
+)
+DetailOpt = typer.Option(
+    None,
+    "--simplify-detail/--keep-detail",
+    help="SVG: cut out overlapping duplicates and detail under the ink width (default on; "
+    "drawing.simplify_detail).",
+)
+FillRegionsOpt = typer.Option(
+    None,
+    "--fill-regions/--no-fill-regions",
+    help="Image: draw filled regions by their outline, not a skeleton (default on; "
+    "drawing.image_regions).",
+)
+FillWidthOpt = typer.Option(
+    None,
+    "--fill-width",
+    help="Image: a blob wider than this on the board can be a filled region (m or mm; "
+    "drawing.image_fill_width_m).",
+)
+BorderLinesOpt = typer.Option(
+    None,
+    "--drop-border-lines/--keep-border-lines",
+    help="Image: drop a page frame or ruler lines touching the border (default on; "
+    "drawing.image_drop_border_lines).",
+)
 
 
 def drawing_overrides(
@@ -94,6 +133,13 @@ def drawing_overrides(
     skeleton: str | None = None,
     font: str | None = None,
     text_mode: str | None = None,
+    hatch: str | None = None,
+    hatch_angle: float | None = None,
+    occlude: bool | None = None,
+    detail: bool | None = None,
+    fill_regions: bool | None = None,
+    fill_width: str | None = None,
+    border_lines: bool | None = None,
 ) -> dict[str, object]:
     """The command-line drawing options as ``{config section: {key: value}}``, parsed (lengths
     in metres); options not given are left out."""
@@ -115,6 +161,13 @@ def drawing_overrides(
         "image_skeleton": skeleton,
         "text_font": font,
         "text_mode": text_mode,
+        "hatch_spacing_m": parse_length(hatch, "--hatch") if hatch else None,
+        "hatch_angle_deg": hatch_angle,
+        "occlude": occlude,
+        "simplify_detail": detail,
+        "image_regions": fill_regions,
+        "image_fill_width_m": parse_length(fill_width, "--fill-width") if fill_width else None,
+        "image_drop_border_lines": border_lines,
     }
     return {
         "board": {k: v for k, v in board_keys.items() if v is not None},
@@ -136,6 +189,13 @@ _OPTIONS: dict[str, tuple[object, Any]] = {
     "skeleton": (str | None, SkeletonOpt),
     "font": (str | None, FontOpt),
     "text_mode": (str | None, TextModeOpt),
+    "hatch": (str | None, HatchOpt),
+    "hatch_angle": (float | None, HatchAngleOpt),
+    "occlude": (bool | None, OccludeOpt),
+    "detail": (bool | None, DetailOpt),
+    "fill_regions": (bool | None, FillRegionsOpt),
+    "fill_width": (str | None, FillWidthOpt),
+    "border_lines": (bool | None, BorderLinesOpt),
 }
 """The drawing options by parameter name: (type, Typer option)."""
 
