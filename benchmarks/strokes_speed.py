@@ -4,7 +4,10 @@
    reversed): our load_drawing (parse + fit + merge + order) vs vpype's own CLI
    (`vpype read linemerge linesort --two-opt write`) as a subprocess, and vpype's same pipeline
    in-process. Pen-up travel of each result is printed too (board metres).
-2. A text image (the paper's hello.png, or a rendered one): load_drawing after warm-up.
+2. A 10,000-path SVG (a 100 x 100 grid of small random cubics, arcs and lines, a stand-in for
+   vpype's skull): our load_drawing, wall and CPU time, and peak memory (tracemalloc's peak of
+   Python allocations during the call, and the process's peak resident set).
+3. A text image (the paper's hello.png, or a rendered one): load_drawing after warm-up.
 
 Run: .venv/bin/python benchmarks/strokes_speed.py
 """
@@ -46,6 +49,48 @@ def make_svg(path: Path, chains: int = 100, per_chain: int = 100, seed: int = 0)
         f'viewBox="0 0 1000 1000"><g stroke="black">{body}</g></svg>'
     )
     return len(segs)
+
+
+def make_paths_svg(path: Path, n: int = 10_000, seed: int = 1) -> int:
+    """``n`` <path>s on a 100 x 100 grid of 10 px cells (1000 px page), each a random cubic
+    curve, arc or two-segment line inside its cell, some cells a shape drawn twice; the rows
+    in 10 groups with small rotations (a drawing, not a blot: lines about a mm apart on the
+    board, like vpype's skull)."""
+    rng = np.random.default_rng(seed)
+    side = int(np.ceil(np.sqrt(n)))
+    rows: list[list[str]] = [[] for _ in range(10)]
+    for i in range(n):
+        x, y = 10.0 * (i % side) + 2, 10.0 * (i // side) + 2
+        a, b, c, d, e, f = rng.uniform(0, 6, 6)
+        if i % 3 == 0:
+            dd = f"M{x + a:.2f} {y + b:.2f} C{x + c:.2f} {y:.2f} {x + d:.2f} {y + 6:.2f} {x + e:.2f} {y + f:.2f}"
+        elif i % 3 == 1:
+            dd = f"M{x:.2f} {y + 3:.2f} a3 3 0 {int(a > 3)} 1 6 0"
+        else:
+            dd = f"M{x:.2f} {y:.2f} l{a:.2f} {b:.2f} l{c - 3:.2f} {d - 3:.2f}"
+        rows[(i // side) % 10].append(f'<path d="{dd}"/>')
+    groups = "\n".join(
+        f'<g transform="rotate({0.2 * k:.1f} 500 500)">' + "".join(r) + "</g>"
+        for k, r in enumerate(rows)
+    )
+    path.write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg" width="1000" height="1000">'
+        f'<g fill="none" stroke="black" stroke-width="1">{groups}</g></svg>'
+    )
+    return n
+
+
+def timed_with_memory(fn) -> tuple[float, float, float]:
+    """(wall s, CPU s, tracemalloc peak MB) of one call."""
+    import tracemalloc
+
+    tracemalloc.start()
+    t, c = time.perf_counter(), time.process_time()
+    fn()
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    peak = tracemalloc.get_traced_memory()[1] / 1e6
+    tracemalloc.stop()
+    return wall, cpu, peak
 
 
 def best_of(fn, n: int = 3) -> tuple[float, object]:
@@ -103,6 +148,26 @@ def main() -> None:
     print(
         f"{'':14}ratio: ours / vpype CLI = {t_ours / t_vcli:.2f}, "
         f"ours / vpype in-process = {t_ours / t_vin:.2f}"
+    )
+
+    import resource
+
+    paths = tmp / "paths.svg"
+    make_paths_svg(paths)
+    load_drawing(str(paths), cfg)
+    t_p, d = best_of(lambda: load_drawing(str(paths), cfg))
+    cpu = min(timed_with_memory(lambda: load_drawing(str(paths), cfg))[1] for _ in range(2))
+    t_l, _ = best_of(lambda: load_drawing(str(svg), cfg))
+    _, cpu_l, peak_l = timed_with_memory(lambda: load_drawing(str(svg), cfg))
+    _, _, peak = timed_with_memory(lambda: load_drawing(str(paths), cfg))
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(
+        f"10,000-path SVG (grid of curves, arcs, lines; 10 rotated groups): {t_p:.3f} s wall (best of 3), "
+        f"{cpu:.3f} s CPU -> {len(d.strokes)} strokes; peak Python memory {peak:.0f} MB"
+    )
+    print(
+        f"10,000-line SVG: {t_l:.3f} s wall, {cpu_l:.3f} s CPU; peak Python memory "
+        f"{peak_l:.0f} MB; process peak RSS so far {rss:.0f} MB"
     )
 
     if HELLO.exists():

@@ -4,9 +4,11 @@ On the board (metres), after fitting and merging:
 
 - a stroke whose whole extent is under the ink width draws a dot: it becomes one (a two-point
   stroke at its centre), or is dropped when another line passes within the ink width of it;
-- where a stroke runs along a longer one (closer than half the ink width for more than three
+- where a stroke runs along a longer one (closer than half the ink width for more than five
   ink widths: a duplicate path, a shape drawn twice, overlapping outlines) that part is cut out;
-  crossings are left alone (they share only a few points).
+  crossings are left alone (lines crossing at over 12 degrees share less). Strokes are sampled every half ink
+  width and each sample looks at its 8 nearest neighbours (a k-d tree), so the cost stays
+  linear in the length of ink even where lines pile up.
 """
 
 from __future__ import annotations
@@ -17,7 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from magnasketch.drawing.geometry import polyline_length, resample, simplify
+from magnasketch.drawing.geometry import polyline_length
+
+MIN_RUN_INKS = 5  # an overlap runs along another line for at least this many ink widths
 
 
 @dataclass
@@ -59,13 +63,16 @@ def simplify_detail(strokes: Sequence[np.ndarray], ink_m: float) -> Simplified:
 
 
 def _tiny(out: Simplified, ink: float) -> None:
-    ext = np.array([float(np.hypot(*np.ptp(s, axis=0))) if len(s) > 1 else 0.0
-                    for s in out.strokes])  # fmt: skip
+    lens = np.array([len(s) for s in out.strokes])
+    allp = np.concatenate(out.strokes)
+    first = np.cumsum(lens) - lens
+    span = np.maximum.reduceat(allp, first) - np.minimum.reduceat(allp, first)
+    ext = np.hypot(span[:, 0], span[:, 1])
     small = np.flatnonzero((ext < ink) & (ext > 0))
     if len(small) == 0:
         return
     big = [s for s, e in zip(out.strokes, ext, strict=True) if e >= ink]
-    tree = cKDTree(np.concatenate([resample(s, ink / 2) for s in big])) if big else None
+    tree = cKDTree(_dense(big, ink / 2)[0]) if big else None
     keep = np.ones(len(out.strokes), bool)
     for i in small:
         s = out.strokes[i]
@@ -79,49 +86,67 @@ def _tiny(out: Simplified, ink: float) -> None:
     out.strokes = [s for s, k in zip(out.strokes, keep, strict=True) if k]
 
 
+def _dense(strokes: Sequence[np.ndarray], step: float) -> tuple[np.ndarray, ...]:
+    """All strokes resampled at once so no gap exceeds ``step``: (points, owner stroke,
+    is-an-original-vertex), in stroke order."""
+    lens = np.array([len(s) for s in strokes])
+    P = np.concatenate(strokes)
+    own_v = np.repeat(np.arange(len(strokes)), lens)
+    d = np.zeros_like(P)
+    d[:-1] = P[1:] - P[:-1]
+    valid = np.zeros(len(P), bool)
+    valid[:-1] = own_v[1:] == own_v[:-1]
+    n = np.where(valid, np.maximum(1, np.ceil(np.hypot(d[:, 0], d[:, 1]) / step)), 1).astype(np.int64)
+    base = np.repeat(np.arange(len(P)), n)
+    k = np.arange(len(base)) - np.repeat(np.cumsum(n) - n, n)
+    t = (k / n[base])[:, None]
+    return P[base] + d[base] * t, own_v[base], k == 0
+
+
 def _overlaps(out: Simplified, ink: float) -> None:
-    step = ink / 4
+    step = ink / 2
     strokes = out.strokes
-    dense = [resample(s, step) if len(s) > 1 else s for s in strokes]
-    n = np.array([len(d) for d in dense])
-    owner = np.repeat(np.arange(len(dense)), n)
-    pts = np.concatenate(dense)
-    pairs = cKDTree(pts).query_pairs(ink / 2, output_type="ndarray")
-    if len(pairs) == 0:
-        return
-    pairs = pairs[owner[pairs[:, 0]] != owner[pairs[:, 1]]]
-    if len(pairs) == 0:
-        return
+    pts, owner, vertex = _dense(strokes, step)
     length = np.array([polyline_length(s) for s in strokes])
     # the longer stroke (then the earlier one) keeps the ink; the other loses the shared part
-    a, b = owner[pairs[:, 0]], owner[pairs[:, 1]]
-    a_wins = (length[a] > length[b]) | ((length[a] == length[b]) & (a < b))
-    loser = np.where(a_wins, pairs[:, 1], pairs[:, 0])
-    covered = np.zeros(len(pts), bool)
-    covered[loser] = True
-    start = np.cumsum(n) - n
-    min_run = int(np.ceil(3 * ink / step))
-    result: list[np.ndarray] = []
-    for i, s in enumerate(strokes):
-        c = covered[start[i] : start[i] + n[i]]
-        if c.sum() < min_run:
-            result.append(s)
-            continue
-        edges = np.flatnonzero(np.diff(np.r_[0, c.astype(np.int8), 0]))
-        runs = [(r0, r1) for r0, r1 in zip(edges[::2], edges[1::2], strict=True)
-                if r1 - r0 >= min_run]  # fmt: skip
-        if not runs:
-            result.append(s)
-            continue
-        d = dense[i]
-        cut = np.zeros(len(d), bool)
-        for r0, r1 in runs:
-            cut[r0:r1] = True
-            out.overlaps += 1
-            out.overlap_m += polyline_length(d[r0:r1])
-        keep_edges = np.flatnonzero(np.diff(np.r_[0, (~cut).astype(np.int8), 0]))
-        for k0, k1 in zip(keep_edges[::2], keep_edges[1::2], strict=True):
-            piece = d[max(k0 - 1, 0) : k1 + 1] if k0 > 0 else d[k0 : k1 + 1]
+    rank = np.empty(len(strokes), np.int64)
+    rank[np.lexsort((np.arange(len(strokes)), -length))] = np.arange(len(strokes))
+    k = min(8, len(pts))
+    dist, nb = cKDTree(pts).query(pts, k=k, distance_upper_bound=ink / 2)
+    ok = np.isfinite(dist)
+    nbo = owner[np.where(ok, nb, 0)]
+    beaten = ok & (nbo != owner[:, None]) & (rank[nbo] < rank[owner][:, None])
+    covered = beaten.any(axis=1)
+    if not covered.any():
+        return
+    # runs of covered points within one stroke, at least three ink widths long
+    brk = np.r_[True, (covered[1:] != covered[:-1]) | (owner[1:] != owner[:-1])]
+    starts = np.flatnonzero(brk)
+    ends = np.r_[starts[1:], len(pts)]
+    long_run = covered[starts] & (ends - starts >= int(np.ceil(MIN_RUN_INKS * ink / step)) + 1)
+    if not long_run.any():
+        return
+    cut = np.zeros(len(pts), bool)
+    for r0, r1 in zip(starts[long_run], ends[long_run], strict=True):
+        cut[r0:r1] = True
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    inside = cut[1:] & cut[:-1] & (owner[1:] == owner[:-1])
+    out.overlaps = int(long_run.sum())
+    out.overlap_m = float(seg[inside].sum())
+    hit = np.unique(owner[cut])
+    first = np.searchsorted(owner, np.arange(len(strokes)))
+    last = np.r_[first[1:], len(pts)]
+    gone = set(hit.tolist())
+    result = [s for i, s in enumerate(strokes) if i not in gone]
+    for i in hit:
+        lo, hi = first[i], last[i]
+        keep = ~cut[lo:hi]
+        edges = np.flatnonzero(np.diff(np.r_[0, keep.astype(np.int8), 0]))
+        for k0, k1 in zip(edges[::2], edges[1::2], strict=True):
+            j0, j1 = lo + max(k0 - 1, 0), lo + min(k1 + 1, hi - lo)  # reach into the cut
+            sel = vertex[j0:j1].copy()
+            sel[0] = sel[-1] = True
+            piece = pts[j0:j1][sel]
             if polyline_length(piece) >= ink / 2:
-                result.append(simplify(piece, step / 8))
+                result.append(piece)
     out.strokes = result

@@ -2,7 +2,9 @@
 
 Ordering: greedy nearest neighbour from the start point (each stroke may be drawn backwards),
 then 2-opt block reversals restricted to spatial neighbours (k-d tree candidate lists), the
-standard neighbour-list 2-opt of TSP heuristics, open path from the start point.
+standard neighbour-list 2-opt of TSP heuristics, open path from the start point. Over 2,000
+strokes the passes stop once one gains under 0.5 % of the pen-up travel (each pass then costs
+about 0.1 s per 10,000 strokes).
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ from magnasketch.errors import UserError
 
 _CANDIDATES_PER_END = 8
 _DENSE_GREEDY_MAX = 20_000  # above this the O(n^2) kernel gets slow: use a k-d tree
+_CONVERGE_OVER = 2_000  # with more strokes, 2-opt stops once a pass gains under _CONVERGE_GAIN
+_CONVERGE_GAIN = 0.005  # of the pen-up travel (each pass costs O(n) reversals of long blocks)
 
 
 def merge_strokes(strokes: Sequence[np.ndarray], tol: float) -> list[np.ndarray]:
@@ -139,7 +143,16 @@ def order_strokes(
         A = np.where(flipped[:, None], ends[order], starts[order])
         B = np.where(flipped[:, None], starts[order], ends[order])
         cand, cand0 = _candidates(starts, ends, p0)
-        _kernels.two_opt(A, B, order, flipped, p0, cand, cand0, max_passes)
+        if len(strokes) <= _CONVERGE_OVER:
+            _kernels.two_opt(A, B, order, flipped, p0, cand, cand0, max_passes)
+        else:
+            up = float(np.hypot(*(A[1:] - B[:-1]).T).sum())
+            for _ in range(max_passes):
+                _kernels.two_opt(A, B, order, flipped, p0, cand, cand0, 1)
+                new = float(np.hypot(*(A[1:] - B[:-1]).T).sum())
+                if up - new < _CONVERGE_GAIN * up:
+                    break
+                up = new
     return [strokes[i][::-1] if f else strokes[i] for i, f in zip(order, flipped, strict=True)]
 
 

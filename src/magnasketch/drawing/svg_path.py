@@ -26,25 +26,36 @@ def _pieces(length: float, step: float) -> int:
     return int(min(_MAX_PIECES, max(1, math.ceil(length / step))))
 
 
-def _bezier(ctrl: np.ndarray, step: float) -> np.ndarray:
-    """Points of a Bezier curve (control points (k, 2), k = 3 or 4) after the first."""
-    n = _pieces(float(np.hypot(*np.diff(ctrl, axis=0).T).sum()), step)
-    t = np.arange(1, n + 1)[:, None] / n
-    s = 1.0 - t
-    if len(ctrl) == 3:
-        return s * s * ctrl[0] + 2 * s * t * ctrl[1] + t * t * ctrl[2]
-    return s**3 * ctrl[0] + 3 * s * s * t * ctrl[1] + 3 * s * t * t * ctrl[2] + t**3 * ctrl[3]
+def _bezier(pts: list[tuple[float, float]], step: float, out: list) -> None:
+    """Append the points of a quadratic or cubic Bezier curve (control points ``pts``) after
+    the first to ``out``."""
+    n = _pieces(sum(math.dist(p, q) for p, q in zip(pts, pts[1:], strict=False)), step)
+    if len(pts) == 3:
+        (x0, y0), (x1, y1), (x2, y2) = pts
+        for i in range(1, n + 1):
+            t = i / n
+            s = 1.0 - t
+            out.append((s * s * x0 + 2 * s * t * x1 + t * t * x2,
+                        s * s * y0 + 2 * s * t * y1 + t * t * y2))  # fmt: skip
+        return
+    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = pts
+    for i in range(1, n + 1):
+        t = i / n
+        s = 1.0 - t
+        a, b, c, d = s * s * s, 3 * s * s * t, 3 * s * t * t, t * t * t
+        out.append((a * x0 + b * x1 + c * x2 + d * x3, a * y0 + b * y1 + c * y2 + d * y3))
 
 
-def _arc(p0: np.ndarray, rx: float, ry: float, phi_deg: float, large: bool, sweep: bool,
-         p1: np.ndarray, step: float) -> np.ndarray:  # fmt: skip
-    """Points of an elliptical arc (SVG endpoint parameterisation) after the first."""
+def _arc(p0: tuple[float, float], rx: float, ry: float, phi_deg: float, large: bool,
+         sweep: bool, p1: tuple[float, float], step: float, out: list) -> None:  # fmt: skip
+    """Append the points of an elliptical arc (SVG endpoint parameterisation) after the first."""
     rx, ry = abs(rx), abs(ry)
-    if rx == 0 or ry == 0 or np.array_equal(p0, p1):
-        return p1[None, :]
+    if rx == 0 or ry == 0 or p0 == p1:
+        out.append(p1)
+        return
     phi = math.radians(phi_deg % 360.0)
     c, s = math.cos(phi), math.sin(phi)
-    dx, dy = (p0 - p1) / 2
+    dx, dy = (p0[0] - p1[0]) / 2, (p0[1] - p1[1]) / 2
     x1 = c * dx + s * dy
     y1 = -s * dx + c * dy
     lam = (x1 / rx) ** 2 + (y1 / ry) ** 2
@@ -56,8 +67,8 @@ def _arc(p0: np.ndarray, rx: float, ry: float, phi_deg: float, large: bool, swee
     if large == sweep:
         k = -k
     cx1, cy1 = k * rx * y1 / ry, -k * ry * x1 / rx
-    mid = (p0 + p1) / 2
-    cx, cy = c * cx1 - s * cy1 + mid[0], s * cx1 + c * cy1 + mid[1]
+    cx = c * cx1 - s * cy1 + (p0[0] + p1[0]) / 2
+    cy = s * cx1 + c * cy1 + (p0[1] + p1[1]) / 2
     t0 = math.atan2((y1 - cy1) / ry, (x1 - cx1) / rx)
     t1 = math.atan2((-y1 - cy1) / ry, (-x1 - cx1) / rx)
     dt = t1 - t0
@@ -66,11 +77,11 @@ def _arc(p0: np.ndarray, rx: float, ry: float, phi_deg: float, large: bool, swee
     elif not sweep and dt > 0:
         dt -= 2 * math.pi
     n = _pieces(abs(dt) * max(rx, ry), step)
-    t = t0 + dt * np.arange(1, n + 1) / n
-    ex, ey = rx * np.cos(t), ry * np.sin(t)
-    pts = np.column_stack([c * ex - s * ey + cx, s * ex + c * ey + cy])
-    pts[-1] = p1
-    return pts
+    for i in range(1, n):
+        t = t0 + dt * i / n
+        ex, ey = rx * math.cos(t), ry * math.sin(t)
+        out.append((c * ex - s * ey + cx, s * ex + c * ey + cy))
+    out.append(p1)
 
 
 def _flag(tokens: list[str], i: int) -> tuple[float, int]:
@@ -88,18 +99,15 @@ def parse_path(d: str, step: float) -> list[Subpath]:
     """Subpaths of SVG path data ``d`` (user units, y down)."""
     tokens = _TOKEN.findall(d or "")
     out: list[Subpath] = []
-    cur: list[np.ndarray] = []
-    pos = np.zeros(2)
-    start = np.zeros(2)
-    last_ctrl: np.ndarray | None = None
-    last_cmd = ""
+    cur: list[tuple[float, float]] = []
+    x = y = sx = sy = 0.0
+    ctrl: tuple[float, float] | None = None  # last control point, for S and T
+    last = ""
     i, cmd = 0, ""
 
     def finish(closed: bool) -> None:
-        if cur:
-            pts = np.vstack(cur)
-            if len(pts) > 1 or closed:
-                out.append((pts, closed))
+        if len(cur) > 1 or (cur and closed):
+            out.append((np.array(cur, float), closed))
         cur.clear()
 
     try:
@@ -110,15 +118,14 @@ def parse_path(d: str, step: float) -> list[Subpath]:
                 i += 1
                 if cmd in "Zz":
                     if cur:
-                        cur.append(start[None, :].copy())
+                        cur.append((sx, sy))
                         finish(True)
-                    pos = start.copy()
-                    last_cmd, last_ctrl = "Z", None
+                    x, y = sx, sy
+                    last, ctrl = "Z", None
                     continue
             elif not cmd or cmd in "Zz":
                 break
             up = cmd.upper()
-            rel = cmd.islower()
             n = _ARGS[up]
             if up == "A":
                 a = [float(tokens[i]), float(tokens[i + 1]), float(tokens[i + 2])]
@@ -127,51 +134,55 @@ def parse_path(d: str, step: float) -> list[Subpath]:
                 a += [f1, f2, float(tokens[i]), float(tokens[i + 1])]
                 i += 2
             else:
-                if i + n > len(tokens) or any(x.isalpha() for x in tokens[i : i + n]):
+                if i + n > len(tokens) or any(v.isalpha() for v in tokens[i : i + n]):
                     break
-                a = [float(x) for x in tokens[i : i + n]]
+                a = [float(v) for v in tokens[i : i + n]]
                 i += n
-            base = pos if rel else np.zeros(2)
+            bx, by = (x, y) if cmd.islower() else (0.0, 0.0)
             if up == "M":
                 finish(False)
-                pos = base + a
-                start = pos.copy()
-                cur.append(pos[None, :].copy())
-                cmd = "l" if rel else "L"  # further pairs are line-tos
-                last_cmd, last_ctrl = "M", None
+                x, y = bx + a[0], by + a[1]
+                sx, sy = x, y
+                cur.append((x, y))
+                cmd = "l" if cmd == "m" else "L"  # further pairs are line-tos
+                last, ctrl = "M", None
                 continue
             if not cur:
-                cur.append(pos[None, :].copy())
-            if up in "LHV":
-                if up == "L":
-                    new = base + a
-                elif up == "H":
-                    new = np.array([(pos[0] if rel else 0.0) + a[0], pos[1]])
-                else:
-                    new = np.array([pos[0], (pos[1] if rel else 0.0) + a[0]])
-                cur.append(new[None, :])
-                pos, last_ctrl = new, None
+                cur.append((x, y))
+            if up == "L":
+                x, y = bx + a[0], by + a[1]
+                cur.append((x, y))
+                ctrl = None
+            elif up == "H":
+                x = bx + a[0]
+                cur.append((x, y))
+                ctrl = None
+            elif up == "V":
+                y = by + a[0]
+                cur.append((x, y))
+                ctrl = None
             elif up in "CS":
                 if up == "C":
-                    c1, c2, new = base + a[0:2], base + a[2:4], base + a[4:6]
+                    c1 = (bx + a[0], by + a[1])
+                    c2, new = (bx + a[2], by + a[3]), (bx + a[4], by + a[5])
                 else:
-                    c1 = 2 * pos - last_ctrl if last_ctrl is not None and last_cmd in "CS" else pos
-                    c2, new = base + a[0:2], base + a[2:4]
-                cur.append(_bezier(np.array([pos, c1, c2, new]), step))
-                pos, last_ctrl = new, c2
+                    c1 = (2 * x - ctrl[0], 2 * y - ctrl[1]) if ctrl and last in "CS" else (x, y)
+                    c2, new = (bx + a[0], by + a[1]), (bx + a[2], by + a[3])
+                _bezier([(x, y), c1, c2, new], step, cur)
+                (x, y), ctrl = new, c2
             elif up in "QT":
                 if up == "Q":
-                    c1, new = base + a[0:2], base + a[2:4]
+                    c1, new = (bx + a[0], by + a[1]), (bx + a[2], by + a[3])
                 else:
-                    c1 = 2 * pos - last_ctrl if last_ctrl is not None and last_cmd in "QT" else pos
-                    new = base + a[0:2]
-                cur.append(_bezier(np.array([pos, c1, new]), step))
-                pos, last_ctrl = new, c1
+                    c1 = (2 * x - ctrl[0], 2 * y - ctrl[1]) if ctrl and last in "QT" else (x, y)
+                    new = (bx + a[0], by + a[1])
+                _bezier([(x, y), c1, new], step, cur)
+                (x, y), ctrl = new, c1
             else:  # arc
-                new = base + a[5:7]
-                cur.append(_arc(pos, a[0], a[1], a[2], bool(a[3]), bool(a[4]), new, step))
-                pos, last_ctrl = new, None
-            last_cmd = up
+                new = (bx + a[5], by + a[6])
+                _arc((x, y), a[0], a[1], a[2], bool(a[3]), bool(a[4]), new, step, cur)
+                (x, y), ctrl = new, None
+            last = up
     except (ValueError, IndexError):
         pass  # a browser draws the path up to its first error
     finish(False)
