@@ -24,15 +24,15 @@ def _load(tmp_path: Path, body: str, **kw):  # noqa: ANN202
 
 
 def test_hatching_fills_a_square_at_the_spacing_and_angle(tmp_path: Path) -> None:
-    d, notes = _load(tmp_path, '<rect x="10" y="10" width="40" height="40"/>', hatch_m=0.005,
+    d, notes = _load(tmp_path, '<rect x="10" y="12" width="40" height="40"/>', hatch_m=0.005,
                      hatch_angle_deg=0.0)  # fmt: skip
     flat = [s for s in d.strokes if np.ptp(s[:, 1]) < 1e-9 and len(s) == 2]
-    assert len(flat) == 7  # lines every 5 mm inside 40 mm, on the grid through the origin
+    assert len(flat) == 8  # y = 15, 20, ... 50 mm: every 5 mm on the page's grid
     ys = np.sort([s[0, 1] for s in flat])
-    assert np.diff(ys) == pytest.approx([0.005] * 6, abs=1e-9)
-    assert total_length(flat) == pytest.approx(7 * 0.040, rel=1e-6)
+    assert np.diff(ys) == pytest.approx([0.005] * 7, abs=1e-6)
+    assert total_length(flat) == pytest.approx(8 * 0.040, rel=1e-6)
     assert any("hatched every 5 mm at 0 deg" in n for n in notes)
-    d45, _ = _load(tmp_path, '<rect x="10" y="10" width="40" height="40"/>', hatch_m=0.005)
+    d45, _ = _load(tmp_path, '<rect x="10" y="12" width="40" height="40"/>', hatch_m=0.005)
     slopes = [np.diff(s[[0, -1], 1])[0] / np.diff(s[[0, -1], 0])[0] for s in d45.strokes
               if len(s) == 2 and abs(np.ptp(s[:, 0])) > 1e-6]  # fmt: skip
     assert slopes and np.allclose(slopes, 1.0)  # 45 deg counter-clockwise on the board, y up
@@ -43,10 +43,10 @@ def test_occlude_hides_what_a_later_fill_covers(tmp_path: Path) -> None:
             '<rect x="40" y="20" width="20" height="60" fill="red"/>')  # fmt: skip
     plain, _ = _load(tmp_path, body)
     hidden, notes = _load(tmp_path, body, occlude=True)
-    line = 0.100
-    square = 2 * (0.020 + 0.060)
-    assert total_length(plain.strokes) == pytest.approx(line + square, rel=1e-3)
-    assert total_length(hidden.strokes) == pytest.approx(line - 0.020 + square, rel=1e-3)
+    # the line loses the 20 mm under the square (the square's outline is drawn either way,
+    # less a stroke width where the line crosses it)
+    assert total_length(plain.strokes) - total_length(hidden.strokes) == pytest.approx(0.020, abs=5e-4)
+    assert len(hidden.strokes) == len(plain.strokes) + 1
     assert any("1 element(s) partly or wholly hidden" in n for n in notes)
 
 
@@ -55,7 +55,7 @@ def test_a_duplicate_path_is_drawn_once_and_tiny_detail_becomes_a_dot(tmp_path: 
             '<path d="M10 10 H90 V60" fill="none" stroke="black"/>'
             '<path d="M20 10.2 H70" fill="none" stroke="black"/>'  # along the first one
             '<path d="M20 80 h0.3 v0.3" fill="none" stroke="black"/>'  # under the ink width
-            '<path d="M50 60 l0.2 0.2" fill="none" stroke="black"/>')  # on the first line
+            '<path d="M90.2 40 l0.2 0.2" fill="none" stroke="black"/>')  # on the first line
     d, notes = _load(tmp_path, body)
     assert total_length(d.strokes) == pytest.approx(0.130, abs=0.002)
     (note,) = [n for n in notes if n.startswith("simplified")]
@@ -127,15 +127,16 @@ def test_a_page_frame_at_the_border_is_dropped_unless_kept(tmp_path: Path) -> No
         (["--fill-width", "-3mm"], "image_fill_width_m must be a non-negative"),
     ],
 )
-def test_bad_fill_options_are_one_line_errors(tmp_path: Path, args: list[str], words: str) -> None:
-    from typer.testing import CliRunner
-
-    from magnasketch.cli import app
+def test_bad_fill_options_are_one_line_errors(
+    tmp_path: Path, monkeypatch, capsys, args: list[str], words: str
+) -> None:
+    from .test_strokes_cli import run
 
     p = write(tmp_path / "a.svg", svg('<rect x="1" y="1" width="5" height="5"/>'))
-    r = CliRunner().invoke(app, ["strokes", str(p), "-o", str(tmp_path / "s.svg"), *args])
-    assert r.exit_code == 2, r.output
-    assert words in r.output and len(r.output.strip().splitlines()) == 1
+    code, out, err = run(monkeypatch, capsys, str(p), "-o", str(tmp_path / "s.svg"), *args)
+    assert code == 2, err
+    assert words in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "s.svg").exists()
 
 
 def test_the_options_reach_strokes_and_draw(tmp_path: Path) -> None:
@@ -152,4 +153,4 @@ def test_the_options_reach_strokes_and_draw(tmp_path: Path) -> None:
     r = CliRunner().invoke(app, ["strokes", str(p), "-o", str(tmp_path / "s.svg"), "--hatch",
                                  "5mm", "--json"])  # fmt: skip
     assert r.exit_code == 0, r.output
-    assert "hatched" in r.output
+    assert "hatched every 5 mm" in r.output

@@ -129,7 +129,7 @@ class DrawOptions:
             raise UserError(f"hatch angle must be a number of degrees, got {self.hatch_angle_deg!r}")
         if self.hatch_m > 0 and self.hatch_m < 2e-4:
             raise UserError(
-                f"hatch spacing {self.hatch_m * 1e3:g} mm is finer than 0.2 mm: give --hatch 2mm or more"
+                f"hatch spacing {self.hatch_m * 1e3:g} mm is finer than 0.2 mm: give --hatch 0.2mm or more (a few mm is usual)"
             )
         if not self.image_fill_shape > 0:
             raise UserError(f"image fill shape factor must be positive, got {self.image_fill_shape!r}")
@@ -206,12 +206,23 @@ def _image(
         regions=o.image_regions,
         fill_width_px=max(o.image_fill_width_m, ink_m) / m_px,
         fill_shape=o.image_fill_shape,
-        hatch_px=o.hatch_m / m_px,
-        hatch_angle_deg=o.hatch_angle_deg,
         drop_border=o.drop_border_lines,
     )
-    return image_lines(ink, ropts, notes, o.skeleton, o.spur_px, o.min_blob_px, o.smooth_px,
-                       str(path))  # fmt: skip
+    fills: list = []
+    lines = image_lines(ink, ropts, notes, o.skeleton, o.spur_px, o.min_blob_px, o.smooth_px,
+                        str(path), fills)  # fmt: skip
+    if o.hatch_m > 0 and fills:  # hatch at the scale the strokes will be fitted at
+        from magnasketch.drawing.hatch import hatch_lines
+
+        span = np.ptp(np.concatenate(lines), axis=0)
+        if o.fit not in ("none", "shrink") and span.min() > 0:
+            m_px = min(drawable_m[0] / span[0], drawable_m[1] / span[1])
+        elif o.fit == "shrink" and span.min() > 0:
+            m_px = min(native, drawable_m[0] / span[0], drawable_m[1] / span[1])
+        for poly in fills:
+            lines += hatch_lines(poly, o.hatch_m / m_px, -o.hatch_angle_deg)
+        notes.append(f"the filled regions are hatched every {o.hatch_m * 1e3:g} mm at {o.hatch_angle_deg:g} deg")
+    return lines
 
 
 def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawing, list[str]]:
@@ -242,6 +253,7 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
             Path(arg), (aw, ah), o.curve_tolerance_m, notes, font=o.font,
             ink_width_m=cfg.sim.ink_width_m, hatch_m=o.hatch_m, hatch_angle_deg=o.hatch_angle_deg,
             occlude=o.occlude, max_abs=o.max_abs_coordinate,
+            fit="contain" if o.fit == "auto" else o.fit,
         )  # fmt: skip
         y_down, mpu = True, PX_M
     elif kind == "image":

@@ -74,9 +74,11 @@ def image_lines(
     min_blob_px: int = 4,
     smooth_px: float = 0.7,
     what: str = "image",
+    fills_out: list | None = None,
 ) -> list[np.ndarray]:
     """Strokes (px, y down) of an ink mask by the rules of the module docstring; ``notes`` gets
-    a line for what was drawn by outline and what was dropped at the border."""
+    a line for what was drawn by outline and what was dropped at the border; ``fills_out``, if
+    given, the filled regions as shapely polygons (px), for hatching at a later scale."""
     from skimage.morphology import remove_small_objects
 
     from magnasketch.drawing.raster import mask_strokes
@@ -109,12 +111,15 @@ def image_lines(
         rings = _outline(lab[sl] == k + 1, sl, smooth_px)
         outline_pts += len(rings)
         out.extend(rings)
-        if opts.hatch_px > 0 and rings:
+        if (opts.hatch_px > 0 or fills_out is not None) and rings:
             from magnasketch.drawing.clip import fill_region
             from magnasketch.drawing.hatch import hatch_lines
 
-            out.extend(hatch_lines(fill_region(rings, "evenodd"), opts.hatch_px,
-                                   -opts.hatch_angle_deg))  # fmt: skip
+            poly = fill_region(rings, "evenodd")
+            if fills_out is not None:
+                fills_out.append(poly)
+            if opts.hatch_px > 0:
+                out.extend(hatch_lines(poly, opts.hatch_px, -opts.hatch_angle_deg))
     line_mask = np.isin(lab, np.flatnonzero(kind == 0) + 1)
     if line_mask.any():
         out.extend(mask_strokes(line_mask, method, spur_px, 1, smooth_px, what))

@@ -151,6 +151,7 @@ def read_svg_polylines(
     hatch_angle_deg: float = 45.0,
     occlude: bool = False,
     max_abs: float = 1e9,
+    fit: str = "contain",
 ) -> list[np.ndarray]:
     """Polylines (px, y down) of every visible drawable element, by the fill policy of
     :mod:`fills`, cut at their clip regions; ``notes`` gets one line naming what is not drawn,
@@ -161,7 +162,8 @@ def read_svg_polylines(
     ``ink_width_m``: the line the stylus draws, the least distance at which a fill outline counts
     as lying under a stroke. ``hatch_m``: hatch filled shapes with lines this far apart on the
     board (0 = outlines only) at ``hatch_angle_deg``; ``occlude``: later fills hide earlier lines.
-    ``max_abs``: refuse coordinates (px) beyond this, before any clipping.
+    ``max_abs``: refuse coordinates (px) beyond this, before any clipping. ``fit``: the fit the
+    drawing will get (contain, shrink, none), for the board scale of ``hatch_m`` and the ink.
     """
     from HersheyFonts import HersheyFonts
 
@@ -212,15 +214,15 @@ def read_svg_polylines(
                 text_notes = []
                 walker = walk(want, text_notes)
                 m_per_px = min(drawable_m) / ext if m_per_px is None else m_per_px
-        if m_per_px is None and walker.items:
-            allp = np.concatenate([ln for it in walker.items for ln in it.lines])
-            ext = float(np.ptp(allp, axis=0).max()) if len(allp) > 1 else 0.0
-            m_per_px = min(drawable_m) / ext if np.isfinite(ext) and ext > 0 else None
         if walker.items:
             _check_coordinates(path, walker.items, max_abs)
-        px = 1.0 / m_per_px if m_per_px else 0.0
-        opts = FillOptions(hatch_m * px, hatch_angle_deg, occlude, ink_width_m * px)
-        res = resolve(walker, opts)
+        k = _board_scale([ln for it in walker.items for ln in it.lines], drawable_m, fit)
+        px = 1.0 / k if k else 0.0
+        res = resolve(walker, FillOptions(0.0, hatch_angle_deg, occlude, ink_width_m * px))
+        if hatch_m > 0 and res.lines:  # hatch at the scale of what is left to draw
+            k = _board_scale(res.lines, drawable_m, fit) or k
+            px = 1.0 / k if k else 0.0
+            res = resolve(walker, FillOptions(hatch_m * px, hatch_angle_deg, occlude, ink_width_m * px))
     notes.extend(text_notes)
     if walker.texts:
         notes.append(
@@ -252,6 +254,18 @@ def read_svg_polylines(
             f"{path} has nothing drawable{why}: it needs visible paths, lines, shapes or text"
         )
     return lines
+
+
+def _board_scale(lines: list[np.ndarray], drawable_m: tuple[float, float], fit: str) -> float | None:
+    """Metres on the board per px of ``lines`` once fitted (None if they have no extent)."""
+    if not lines:
+        return None
+    allp = np.concatenate(lines)
+    w, h = np.ptp(allp, axis=0) if len(allp) > 1 else (0.0, 0.0)
+    if not (np.isfinite([w, h]).all() and max(w, h) > 0):
+        return PX_M if fit in ("none", "shrink") else None
+    contain = min(drawable_m[0] / w if w > 0 else np.inf, drawable_m[1] / h if h > 0 else np.inf)
+    return {"none": PX_M, "shrink": min(PX_M, contain)}.get(fit, contain)
 
 
 @contextmanager
