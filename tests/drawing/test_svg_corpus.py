@@ -31,7 +31,9 @@ def test_every_length_unit_loads_at_its_size(unit: str) -> None:
     d, notes = _load(f"unit_{unit}.svg")
     x0, y0, x1, y1 = d.bbox_m()
     assert (x1 - x0, y1 - y0) == pytest.approx((12 * PX_M, 12 * PX_M), rel=1e-3)
-    assert len(d.strokes) == 2 and not notes  # the filled square's outline and the stroked bar
+    # the filled square's outline and the stroked bar (at 3 mm, the bar's ends are within the
+    # 1 mm ink line of the square's sides, so those bits of outline are left to the bar's ink)
+    assert 2 <= len(d.strokes) <= 3 and not notes
 
 
 def test_a_text_only_svg_draws_its_text_at_its_place_and_size() -> None:
