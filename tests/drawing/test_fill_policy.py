@@ -61,6 +61,8 @@ def test_a_duplicate_path_is_drawn_once_and_tiny_detail_becomes_a_dot(tmp_path: 
     (note,) = [n for n in notes if n.startswith("simplified")]
     assert "2 piece(s) that overlap" in note and "2 stroke(s) smaller than the 1 mm" in note
     assert "1 drawn as dots, 1 under other lines" in note
+    merged, _ = load_drawing_notes(str(tmp_path / "t.svg"), CFG, fit="none")  # default merging
+    assert total_length(merged.strokes) == pytest.approx(0.130, abs=0.002)
     kept, notes = _load(tmp_path, body, dedupe=False)
     assert total_length(kept.strokes) == pytest.approx(0.130 * 2 + 0.050 + 0.0006 + 0.00028, abs=0.002)
     assert not any(n.startswith("simplified") for n in notes)

@@ -303,14 +303,14 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
         notes=notes,
         what=what,
     )
-    strokes = ordering.merge_strokes(strokes, o.merge_tolerance_m)
-    if kind == "svg" and o.dedupe:
+    if kind == "svg" and o.dedupe:  # before merging: a path drawn twice would merge with itself
         from magnasketch.drawing.complexity import simplify_detail
 
         simp = simplify_detail(strokes, cfg.sim.ink_width_m)
         strokes = simp.strokes
         if (line := simp.note(cfg.sim.ink_width_m)) is not None:
             notes.append(line)
+    strokes = ordering.merge_strokes(strokes, o.merge_tolerance_m)
     if o.simplify_tolerance_m > 0:
         strokes = [geometry.simplify(s, o.simplify_tolerance_m) for s in strokes]
     n_before = len(strokes)
