@@ -36,7 +36,13 @@ def strokes_cmd(
     config: Path | None = ConfigOpt,
     drawing: dict[str, object] | None = None,
 ) -> None:
-    """Turn INPUT into ordered strokes on the board and write strokes.svg (board mm, order kept)."""
+    """Turn INPUT into ordered strokes on the board and write strokes.svg (board mm, order kept).
+
+    Fill policy: a stroked SVG shape draws its stroke's centreline once, a fill-only shape its
+    outline (--hatch adds lines inside, --occlude hides what later fills cover); lines are cut
+    at clip paths and viewports as a browser shows them. Images: line art by its skeleton,
+    filled regions by their outline. What is simplified or not drawn is printed as a note.
+    """
     import json
 
     from magnasketch.drawing import load_drawing_notes, write_strokes_svg
