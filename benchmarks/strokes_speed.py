@@ -80,6 +80,13 @@ def make_paths_svg(path: Path, n: int = 10_000, seed: int = 1) -> int:
     return n
 
 
+def timed(fn) -> tuple[float, float]:
+    """(wall s, CPU s) of one call."""
+    t, c = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - t, time.process_time() - c
+
+
 def timed_with_memory(fn) -> tuple[float, float, float]:
     """(wall s, CPU s, tracemalloc peak MB) of one call."""
     import tracemalloc
@@ -150,25 +157,25 @@ def main() -> None:
         f"ours / vpype in-process = {t_ours / t_vin:.2f}"
     )
 
+    import os
     import resource
 
     paths = tmp / "paths.svg"
     make_paths_svg(paths)
     load_drawing(str(paths), cfg)
-    t_p, d = best_of(lambda: load_drawing(str(paths), cfg))
-    cpu = min(timed_with_memory(lambda: load_drawing(str(paths), cfg))[1] for _ in range(2))
-    t_l, _ = best_of(lambda: load_drawing(str(svg), cfg))
-    _, cpu_l, peak_l = timed_with_memory(lambda: load_drawing(str(svg), cfg))
-    _, _, peak = timed_with_memory(lambda: load_drawing(str(paths), cfg))
+    for name, f in (("10,000-path SVG (grid of curves, arcs, lines; 10 rotated groups)", paths),
+                    ("10,000-line SVG", svg)):  # fmt: skip
+        runs = [timed(lambda f=f: load_drawing(str(f), cfg)) for _ in range(3)]
+        wall, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
+        _, _, peak = timed_with_memory(lambda f=f: load_drawing(str(f), cfg))
+        d = load_drawing(str(f), cfg)
+        print(
+            f"{name}: {wall:.3f} s wall, {cpu:.3f} s CPU (best of 3) -> {len(d.strokes)} "
+            f"strokes; peak Python memory {peak:.0f} MB (tracemalloc, a separate run)"
+        )
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(
-        f"10,000-path SVG (grid of curves, arcs, lines; 10 rotated groups): {t_p:.3f} s wall (best of 3), "
-        f"{cpu:.3f} s CPU -> {len(d.strokes)} strokes; peak Python memory {peak:.0f} MB"
-    )
-    print(
-        f"10,000-line SVG: {t_l:.3f} s wall, {cpu_l:.3f} s CPU; peak Python memory "
-        f"{peak_l:.0f} MB; process peak RSS so far {rss:.0f} MB"
-    )
+    print(f"process peak RSS so far {rss:.0f} MB; load average {os.getloadavg()[0]:.1f} on "
+          f"{os.cpu_count()} cores")  # fmt: skip
 
     if HELLO.exists():
         img = HELLO

@@ -71,19 +71,29 @@ def _tiny(out: Simplified, ink: float) -> None:
     small = np.flatnonzero((ext < ink) & (ext > 0))
     if len(small) == 0:
         return
+    lo = np.minimum.reduceat(allp, first)
+    centre = lo + span / 2
     big = [s for s, e in zip(out.strokes, ext, strict=True) if e >= ink]
-    tree = cKDTree(_dense(big, ink / 2)[0]) if big else None
+    near = np.zeros(len(small), bool)
+    if big:
+        near = cKDTree(_dense(big, ink / 2)[0]).query(centre[small], distance_upper_bound=ink)[0] <= ink
     keep = np.ones(len(out.strokes), bool)
-    for i in small:
-        s = out.strokes[i]
-        c = (s.min(axis=0) + s.max(axis=0)) / 2
-        if tree is not None and tree.query(c, distance_upper_bound=ink)[0] <= ink:
-            keep[i] = False
-            out.tiny_dropped += 1
-        else:
-            out.strokes[i] = np.vstack([c, c])
-            out.dots += 1
+    keep[small[near]] = False
+    for i in small[~near]:
+        out.strokes[i] = np.vstack([centre[i], centre[i]])
+    out.tiny_dropped += int(near.sum())
+    out.dots += int((~near).sum())
     out.strokes = [s for s, k in zip(out.strokes, keep, strict=True) if k]
+
+
+def _lengths(strokes: Sequence[np.ndarray]) -> np.ndarray:
+    """Length of each stroke, all at once."""
+    lens = np.array([len(s) for s in strokes])
+    P = np.concatenate(strokes)
+    seg = np.zeros(len(P))
+    seg[1:] = np.hypot(*(P[1:] - P[:-1]).T)
+    seg[np.cumsum(lens)[:-1]] = 0.0  # no segment between one stroke and the next
+    return np.add.reduceat(seg, np.cumsum(lens) - lens)
 
 
 def _dense(strokes: Sequence[np.ndarray], step: float) -> tuple[np.ndarray, ...]:
@@ -107,7 +117,7 @@ def _overlaps(out: Simplified, ink: float) -> None:
     step = ink / 2
     strokes = out.strokes
     pts, owner, vertex = _dense(strokes, step)
-    length = np.array([polyline_length(s) for s in strokes])
+    length = _lengths(strokes)
     # the longer stroke (then the earlier one) keeps the ink; the other loses the shared part
     rank = np.empty(len(strokes), np.int64)
     rank[np.lexsort((np.arange(len(strokes)), -length))] = np.arange(len(strokes))

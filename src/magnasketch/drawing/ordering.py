@@ -3,7 +3,7 @@
 Ordering: greedy nearest neighbour from the start point (each stroke may be drawn backwards),
 then 2-opt block reversals restricted to spatial neighbours (k-d tree candidate lists), the
 standard neighbour-list 2-opt of TSP heuristics, open path from the start point. Over 2,000
-strokes the passes stop once one gains under 0.5 % of the pen-up travel (each pass then costs
+strokes the passes stop once one gains under 1 % of the pen-up travel (each pass then costs
 about 0.1 s per 10,000 strokes).
 """
 
@@ -19,7 +19,7 @@ from magnasketch.errors import UserError
 _CANDIDATES_PER_END = 8
 _DENSE_GREEDY_MAX = 20_000  # above this the O(n^2) kernel gets slow: use a k-d tree
 _CONVERGE_OVER = 2_000  # with more strokes, 2-opt stops once a pass gains under _CONVERGE_GAIN
-_CONVERGE_GAIN = 0.005  # of the pen-up travel (each pass costs O(n) reversals of long blocks)
+_CONVERGE_GAIN = 0.01  # of the pen-up travel (each pass costs O(n) reversals of long blocks)
 
 
 def merge_strokes(strokes: Sequence[np.ndarray], tol: float) -> list[np.ndarray]:
