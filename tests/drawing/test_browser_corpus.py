@@ -38,7 +38,7 @@ CASES = {
     "use_clip.svg": ("dark", K * 1.1, {}),
     "fill_stroke.svg": ("dark", K, {}),
     "fill_only.svg": ("edges", 1.0, {}),
-    "occlude.svg": ("edges", 1.0, {"occlude": True}),
+    "occlude.svg": ("edges", 2.0, {"occlude": True}),  # the line's 2 px band has edges both sides
     "hatch.svg": ("dark", HATCH_M / M_PER_PX / 2 * K, {"hatch_m": HATCH_M}),
 }
 
