@@ -82,7 +82,7 @@ def test_the_comparison_fails_without_the_feature(shots) -> None:
     unclipped = browser_pixels(shots["ctl_unclipped.svg"], "dark")  # the browser, no clip-path
     assert not _agree(mismatch(unclipped, ours_pixels(clipped, unclipped.shape), K))
     e = browser_pixels(shots["occlude.svg"], "edges")
-    assert not _agree(mismatch(e, ours_pixels(_ours("occlude.svg"), e.shape), 1.0))
+    assert not _agree(mismatch(e, ours_pixels(_ours("occlude.svg"), e.shape), 2.0))
 
 
 def test_an_image_of_a_silhouette_is_drawn_by_its_outline_without_the_frame(

@@ -2,8 +2,10 @@
 
 Board frame: origin at the board centre, x right, y up, metres.
 
-``load_drawing(spec, cfg, **options)`` recognises the input (svg.py: any SVG through vpype and
-svgelements after a safety pre-scan; raster.py + skelgraph.py: PNG/JPEG skeleton graph; text.py:
+``load_drawing(spec, cfg, **options)`` recognises the input (svg.py: any SVG after a safety
+pre-scan, walked as a browser paints it by svg_walk.py, cut at its clip regions by clip.py, drawn
+by the fill policy of fills.py (hatch.py), simplified by complexity.py; raster.py + regions.py +
+skelgraph.py: PNG/JPEG line art by skeleton graph, filled regions by outline; text.py:
 Hershey single-stroke text or the paper's skeleton route; points.py: the paper's x,y point lists;
 shapes.py: parametric test shapes), then placement.py fits it (y-down inputs flipped, rotation,
 contain/shrink/none), ordering.py merges touching strokes and orders them (greedy + 2-opt +
