@@ -156,3 +156,13 @@ def test_the_options_reach_strokes_and_draw(tmp_path: Path) -> None:
                                  "5mm", "--json"])  # fmt: skip
     assert r.exit_code == 0, r.output
     assert "hatched every 5 mm" in r.output
+
+
+def test_content_outside_the_viewport_or_clip_is_refused_or_named(tmp_path: Path) -> None:
+    outside = svg('<circle cx="300" cy="300" r="20" fill="none" stroke="black"/>')
+    with pytest.raises(UserError, match=r"nothing drawable \(its 1 element\(s\) lie outside"):
+        load_drawing_notes(str(write(tmp_path / "o.svg", outside)), CFG)
+    dangling = svg('<rect x="10" y="10" width="20" height="20" clip-path="url(#nope)"/>')
+    d, notes = load_drawing_notes(str(write(tmp_path / "d.svg", dangling)), CFG, **NATIVE)
+    assert total_length(d.strokes) == pytest.approx(0.080, rel=1e-6)
+    assert any("1 clip-path reference(s) to no <clipPath>: drawn unclipped" in n for n in notes)
