@@ -26,16 +26,18 @@ def _load(tmp_path: Path, body: str, **kw):  # noqa: ANN202
 def test_hatching_fills_a_square_at_the_spacing_and_angle(tmp_path: Path) -> None:
     d, notes = _load(tmp_path, '<rect x="10" y="12" width="40" height="40"/>', hatch_m=0.005,
                      hatch_angle_deg=0.0)  # fmt: skip
-    flat = [s for s in d.strokes if np.ptp(s[:, 1]) < 1e-9 and len(s) == 2]
-    assert len(flat) == 8  # y = 15, 20, ... 50 mm: every 5 mm on the page's grid
+    (zig,) = [s for s in d.strokes if len(s) == 16]  # 8 lines joined into one zig-zag
+    flat = [zig[i : i + 2] for i in range(0, 16, 2)]
     ys = np.sort([s[0, 1] for s in flat])
+    assert all(np.ptp(s[:, 1]) < 1e-9 for s in flat)  # y = 15, 20, ... 50 mm on the page grid
     assert np.diff(ys) == pytest.approx([0.005] * 7, abs=1e-6)
     assert total_length(flat) == pytest.approx(8 * 0.040, rel=1e-6)
+    assert total_length([zig]) == pytest.approx(8 * 0.040 + 7 * 0.005, rel=1e-6)
     assert any("hatched every 5 mm at 0 deg" in n for n in notes)
     d45, _ = _load(tmp_path, '<rect x="10" y="12" width="40" height="40"/>', hatch_m=0.005)
-    slopes = [np.diff(s[[0, -1], 1])[0] / np.diff(s[[0, -1], 0])[0] for s in d45.strokes
-              if len(s) == 2 and abs(np.ptp(s[:, 0])) > 1e-6]  # fmt: skip
-    assert slopes and np.allclose(slopes, 1.0)  # 45 deg counter-clockwise on the board, y up
+    seg = np.concatenate([np.diff(s, axis=0) for s in d45.strokes])
+    slanted = seg[(np.abs(seg) > 1e-6).all(axis=1) & (np.hypot(*seg.T) > 0.016)]  # hatch lines
+    assert len(slanted) >= 5 and np.allclose(slanted[:, 1] / slanted[:, 0], 1.0)  # 45 deg ccw
 
 
 def test_occlude_hides_what_a_later_fill_covers(tmp_path: Path) -> None:
@@ -103,7 +105,8 @@ def test_a_filled_silhouette_is_drawn_by_its_outline_and_line_art_by_its_skeleto
     assert not any("filled region" in n for n in notes)
     assert len(skel.strokes) != 4
     hatched, _ = load_drawing_notes(str(img), CFG, hatch_m=0.005)
-    assert len(hatched.strokes) > 30
+    assert hatched.summary()["pen_down_m"] > 3 * d.summary()["pen_down_m"]
+    assert len(hatched.strokes) < 30  # hatch lines joined into zig-zags
 
 
 def test_a_page_frame_at_the_border_is_dropped_unless_kept(tmp_path: Path) -> None:
