@@ -49,6 +49,14 @@ class DrawOptions:
     points_y_down: bool
     points_lift_z_m: float
     max_abs_coordinate: float
+    hatch_m: float = 0.0
+    hatch_angle_deg: float = 45.0
+    occlude: bool = False
+    image_regions: bool = True
+    image_fill_width_m: float = 0.004
+    image_fill_shape: float = 3.0
+    drop_border_lines: bool = True
+    dedupe: bool = True
 
     @classmethod
     def from_config(cls, cfg: Config, **overrides: object) -> DrawOptions:
@@ -81,6 +89,14 @@ class DrawOptions:
             points_y_down=d.points_y_down,
             points_lift_z_m=d.points_lift_z_m,
             max_abs_coordinate=d.max_abs_coordinate,
+            hatch_m=d.hatch_spacing_m,
+            hatch_angle_deg=d.hatch_angle_deg,
+            occlude=d.occlude,
+            image_regions=d.image_regions,
+            image_fill_width_m=d.image_fill_width_m,
+            image_fill_shape=d.image_fill_shape,
+            drop_border_lines=d.image_drop_border_lines,
+            dedupe=d.simplify_detail,
         )
         names = {f.name for f in dataclasses.fields(cls)}
         bad = sorted(set(overrides) - names)
@@ -109,7 +125,16 @@ class DrawOptions:
             raise UserError(f"stroke order must be 2opt, greedy or none, got {self.order!r}")
         if not self.curve_tolerance_m > 0:
             raise UserError("curve tolerance must be positive (m)")
-        for name in ("merge_tolerance_m", "simplify_tolerance_m", "min_stroke_length_m"):
+        if not (np.isfinite(self.hatch_angle_deg)):
+            raise UserError(f"hatch angle must be a number of degrees, got {self.hatch_angle_deg!r}")
+        if self.hatch_m > 0 and self.hatch_m < 2e-4:
+            raise UserError(
+                f"hatch spacing {self.hatch_m * 1e3:g} mm is finer than 0.2 mm: give --hatch 0.2mm or more (a few mm is usual)"
+            )
+        if not self.image_fill_shape > 0:
+            raise UserError(f"image fill shape factor must be positive, got {self.image_fill_shape!r}")
+        for name in ("merge_tolerance_m", "simplify_tolerance_m", "min_stroke_length_m",
+                     "hatch_m", "image_fill_width_m"):  # fmt: skip
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise UserError(f"{name} must be a non-negative number of metres, got {v!r}")
@@ -163,6 +188,43 @@ def _kind(spec: str) -> tuple[str, Path | str]:
     )
 
 
+def _image(
+    path: Path, o: DrawOptions, drawable_m: tuple[float, float], ink_m: float, notes: list[str]
+) -> list[np.ndarray]:
+    """Strokes (px, y down) of an image: line art by skeleton, filled regions by outline (see
+    :mod:`regions`), with the board lengths of ``o`` turned into pixels at the scale the fit
+    will give."""
+    from magnasketch.drawing.raster import ink_mask, load_grey
+    from magnasketch.drawing.regions import RegionOptions, image_lines
+
+    ink = ink_mask(load_grey(path), o.threshold, o.invert, str(path))
+    h, w = ink.shape
+    native = 0.0254 / o.image_dpi
+    contain = min(drawable_m[0] / w, drawable_m[1] / h)
+    m_px = {"none": native, "shrink": min(native, contain)}.get(o.fit, contain)
+    ropts = RegionOptions(
+        regions=o.image_regions,
+        fill_width_px=max(o.image_fill_width_m, ink_m) / m_px,
+        fill_shape=o.image_fill_shape,
+        drop_border=o.drop_border_lines,
+    )
+    fills: list = []
+    lines = image_lines(ink, ropts, notes, o.skeleton, o.spur_px, o.min_blob_px, o.smooth_px,
+                        str(path), fills)  # fmt: skip
+    if o.hatch_m > 0 and fills:  # hatch at the scale the strokes will be fitted at
+        from magnasketch.drawing.hatch import hatch_lines
+
+        span = np.ptp(np.concatenate(lines), axis=0)
+        if o.fit not in ("none", "shrink") and span.min() > 0:
+            m_px = min(drawable_m[0] / span[0], drawable_m[1] / span[1])
+        elif o.fit == "shrink" and span.min() > 0:
+            m_px = min(native, drawable_m[0] / span[0], drawable_m[1] / span[1])
+        for poly in fills:
+            lines += hatch_lines(poly, o.hatch_m / m_px, -o.hatch_angle_deg)
+        notes.append(f"the filled regions are hatched every {o.hatch_m * 1e3:g} mm at {o.hatch_angle_deg:g} deg")
+    return lines
+
+
 def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawing, list[str]]:
     """Like :func:`load_drawing`, also returning notes for the user (skipped text, missing
     glyphs, shapes scaled to fit)."""
@@ -189,15 +251,13 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
 
         raw = read_svg_polylines(
             Path(arg), (aw, ah), o.curve_tolerance_m, notes, font=o.font,
-            ink_width_m=cfg.sim.ink_width_m,
+            ink_width_m=cfg.sim.ink_width_m, hatch_m=o.hatch_m, hatch_angle_deg=o.hatch_angle_deg,
+            occlude=o.occlude, max_abs=o.max_abs_coordinate,
+            fit="contain" if o.fit == "auto" else o.fit,
         )  # fmt: skip
         y_down, mpu = True, PX_M
     elif kind == "image":
-        from magnasketch.drawing.raster import image_strokes
-
-        raw = image_strokes(
-            Path(arg), o.threshold, o.invert, o.skeleton, o.spur_px, o.min_blob_px, o.smooth_px
-        )
+        raw = _image(Path(arg), o, (aw, ah), cfg.sim.ink_width_m, notes)
         y_down, mpu = True, 0.0254 / o.image_dpi
     elif kind == "points":
         from magnasketch.drawing.points import point_list
@@ -243,6 +303,13 @@ def load_drawing_notes(spec: str, cfg: Config, **options: object) -> tuple[Drawi
         notes=notes,
         what=what,
     )
+    if kind == "svg" and o.dedupe:  # before merging: a path drawn twice would merge with itself
+        from magnasketch.drawing.complexity import simplify_detail
+
+        simp = simplify_detail(strokes, cfg.sim.ink_width_m)
+        strokes = simp.strokes
+        if (line := simp.note(cfg.sim.ink_width_m)) is not None:
+            notes.append(line)
     strokes = ordering.merge_strokes(strokes, o.merge_tolerance_m)
     if o.simplify_tolerance_m > 0:
         strokes = [geometry.simplify(s, o.simplify_tolerance_m) for s in strokes]
