@@ -44,3 +44,24 @@ def test_pure_estimate_noise_gives_no_step_and_a_lag_stands_out() -> None:
     assert np.sqrt(np.mean((got - 0.02 * ref.vel[:, 0:2]) ** 2)) < 0.2 * np.sqrt(
         np.mean((0.02 * ref.vel[:, 0:2]) ** 2))  # fmt: skip
     assert len(regressors(ref)) == 2
+
+
+def test_refine_stops_when_nothing_stands_out_of_the_noise(folder, model) -> None:  # noqa: ANN001
+    """On the drone the model describes, with the configured positioning noise, the first
+    flight leaves nothing to learn: refine stops after it and keeps draw's setpoints."""
+    from refine_helpers import nominal_config, sim_backends
+
+    from magnasketch.board import BoardPose
+    from magnasketch.config import override
+    from magnasketch.refine import read_draw_output, refine
+
+    cfg = nominal_config()
+    noisy = override(cfg, {"sim": {"noise": "lighthouse"}})
+    d = read_draw_output(folder)
+    start = float(d.setpoints.pos[0, 0]), float(d.setpoints.pos[0, 1])
+    said: list[str] = []
+    res = refine(d, noisy, BoardPose(), sim_backends(noisy, start), flights=3, model=model,
+                 say=said.append)  # fmt: skip
+    assert len(res.records) == 1 and res.records[0].status == "landed"
+    assert res.stopped.startswith("stopped after flight 1: nothing left to learn")
+    assert not res.written  # draw's setpoints stay

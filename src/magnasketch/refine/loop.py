@@ -121,6 +121,13 @@ def refine(
                 step = (correction(best.track, traj, ref, model, st, gain,
                                    learn_z=st.learn_z and not best.contact_ok)
                         if best is not None else 0.0)  # fmt: skip
+                if best is not None and not np.any(np.abs(step) > 1e-7):
+                    out.stopped = (
+                        f"stopped after flight {k}: nothing left to learn (the x-y error of the "
+                        f"best flight, {best.flight}, does not stand out of the positioning "
+                        "noise, and its stylus contact was as planned)"
+                    )
+                    break
                 why = bounds.describe(base + step)
                 cmd, n_clipped = bounds.clip(base, base + step)
                 if n_clipped:
