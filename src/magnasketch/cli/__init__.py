@@ -17,7 +17,7 @@ __all__ = ["app", "main"]
 
 # each module registers its commands on ``app``; this order is the order --help lists them
 for _module in ("draw", "drawing", "planning", "core", "sim", "flight", "identify", "refine",
-                "results", "score"):
+                "results", "score", "studio"):
     importlib.import_module(f"magnasketch.cli.{_module}_cmds")
 
 

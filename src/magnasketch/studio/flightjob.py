@@ -1,0 +1,195 @@
+"""Checks and flight: the ``magnasketch fly`` command itself, run as a child process.
+
+The pre-flight checks are ``fly --dry-run`` (every static and live check ``fly`` makes, nothing
+armed); the flight is ``fly`` into a numbered flight folder, so its files are the CLI's. LAND sends
+the child SIGINT, which is Ctrl-C to ``fly``: in the air it asks the flight sequence to abort (lift
+the stylus, the drone's own landing), on the ground it stops before take-off. The child has its own
+interpreter and session: a busy or reloaded page, or a busy server, cannot delay the flight loop,
+and LAND only needs the server to deliver one signal.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from magnasketch.errors import UserError
+from magnasketch.fileio import atomic_write_text
+from magnasketch.studio.jobs import Events
+from magnasketch.studio.telemetry import LogTail
+
+CHECKS_VALID_S = 600.0
+"""A flight needs checks passed for the same drawing and drone this recently (s)."""
+TELEMETRY_PERIOD_S = 0.05
+"""How often the flight's log is read for the page (20 Hz)."""
+
+
+def _fly_args(setpoints: Path, uri: str, settings: Path, preset: str | None) -> list[str]:
+    args = [sys.executable, "-m", "magnasketch", "fly", str(setpoints), "--uri", uri,
+            "-c", str(settings)]  # fmt: skip
+    return args + (["--preset", preset] if preset else [])
+
+
+def check_uri(uri: str) -> str:
+    """``uri`` if it names a drone ``fly`` can use (sim://, radio://, usb://, udp://), else
+    UserError."""
+    if not isinstance(uri, str) or not uri or len(uri) > 100 or not uri.isprintable():
+        raise UserError("pick a drone: a URI like radio://0/80/2M/E7E7E7E7E7 or udp://127.0.0.1:19850")
+    if not uri.startswith(("sim://", "radio://", "usb://", "udp://")) or any(c in uri for c in " ;&|"):
+        raise UserError(f"{uri[:40]!r} is not a Crazyflie URI: use radio://, usb://, udp:// or sim://")
+    return uri
+
+
+class Flight:
+    """The checks and at most one flight at a time; :meth:`land` works whatever else happens."""
+
+    def __init__(self, events: Events, preset: str | None) -> None:
+        self.events = events
+        self.preset = preset
+        self._lock = threading.Lock()
+        self._passed: dict[tuple[str, str], float] = {}
+        self._proc: subprocess.Popen[bytes] | None = None
+        self._land_sent = False
+        self.current: dict[str, Any] | None = None
+
+    @property
+    def flying(self) -> bool:
+        """True while a ``fly`` child is alive."""
+        return self._proc is not None and self._proc.poll() is None
+
+    def checks(self, drawing_id: str, folder: Path, uri: str, timeout_s: float = 120) -> dict:
+        """Run ``fly --dry-run`` for the drawing's setpoints on ``uri`` (blocking; call from a
+        worker thread): ``{"ok", "lines"}``, remembered for :meth:`start`."""
+        setpoints = folder / "setpoints.csv"
+        if not setpoints.is_file():
+            raise UserError("rehearse the drawing first: it learns the setpoints that fly")
+        if self.flying:
+            raise UserError("a flight is in progress")
+        self.events.emit("checks-start", drawing=drawing_id, uri=uri)
+        args = [*_fly_args(setpoints, uri, folder / "settings.toml", self.preset), "--dry-run"]
+        try:
+            r = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s,
+                               env={**os.environ, "PYTHONUNBUFFERED": "1"})  # fmt: skip
+            lines = [ln.strip() for ln in (r.stdout + r.stderr).splitlines() if ln.strip()]
+            ok = r.returncode == 0
+        except subprocess.TimeoutExpired:
+            lines, ok = [f"error: the checks took more than {timeout_s:.0f} s: is the drone on?"], False
+        lines = [ln for ln in lines if not ln.startswith("warning: ") or ok]
+        if ok:
+            self._passed[(drawing_id, uri)] = time.monotonic()
+        else:
+            self._passed.pop((drawing_id, uri), None)
+        atomic_write_text(folder / "checks.txt", "\n".join(lines) + "\n")
+        res = {"ok": ok, "lines": lines, "uri": uri}
+        self.events.emit("checks-done", drawing=drawing_id, **res)
+        return res
+
+    def start(self, drawing_id: str, folder: Path, flight_dir: tuple[int, Path], uri: str) -> dict:
+        """Start ``fly`` for the drawing on ``uri``; refuses unless its checks passed lately and
+        nothing else flies."""
+        with self._lock:
+            if self.flying:
+                raise UserError("a flight is in progress: LAND it first")
+            t = self._passed.get((drawing_id, uri))
+            if t is None or time.monotonic() - t > CHECKS_VALID_S:
+                raise UserError("run the pre-flight checks for this drawing and drone first")
+            del self._passed[(drawing_id, uri)]  # one flight per check
+            number, out = flight_dir
+            args = [*_fly_args(folder / "setpoints.csv", uri, folder / "settings.toml",
+                               self.preset), "-o", str(out)]  # fmt: skip
+            self._proc = subprocess.Popen(
+                args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+                env={**os.environ, "PYTHONUNBUFFERED": "1"},
+            )  # fmt: skip
+            self._land_sent = False
+            self.current = {"drawing": drawing_id, "flight": number, "uri": uri,
+                            "pid": self._proc.pid, "status": "flying"}  # fmt: skip
+        self.events.emit("flight-start", **self.current)
+        threading.Thread(target=self._relay, args=(self._proc, out, dict(self.current)),
+                         name="studio-flight", daemon=True).start()  # fmt: skip
+        return dict(self.current)
+
+    def land(self) -> str:
+        """LAND: Ctrl-C to the flying ``fly`` (once; more presses change nothing). Returns what
+        was done, for the page."""
+        proc = self._proc
+        if proc is None or proc.poll() is not None:
+            return "nothing is flying"
+        if self._land_sent:
+            return "landing already requested"
+        try:
+            os.kill(proc.pid, signal.SIGINT)
+        except ProcessLookupError:
+            return "nothing is flying"
+        self._land_sent = True
+        self.events.emit("land-sent", pid=proc.pid)
+        return "LAND sent: the stylus lifts and the drone lands"
+
+    def _relay(self, proc: subprocess.Popen[bytes], out: Path, info: dict[str, Any]) -> None:
+        tail = LogTail(out / "log.csv")
+        lines: list[str] = []
+
+        def read_output() -> None:
+            assert proc.stdout is not None
+            for raw in proc.stdout:
+                text = raw.decode("utf-8", "replace").rstrip()
+                if text:
+                    lines.append(text)
+                    self.events.emit("flight-line", flight=info["flight"], text=text)
+
+        reader = threading.Thread(target=read_output, daemon=True)
+        reader.start()
+        while proc.poll() is None:
+            tel = tail.poll()
+            if tel is not None:
+                self.events.emit("telemetry", flight=info["flight"], **tel)
+            time.sleep(TELEMETRY_PERIOD_S)
+        reader.join(timeout=5)
+        tel = tail.poll()
+        if tel is not None:
+            self.events.emit("telemetry", flight=info["flight"], **tel)
+        atomic_write_text(out / "output.txt", "\n".join(lines) + "\n")
+        summary = _summary(out)
+        info.update(status=summary.get("status") or f"exit code {proc.returncode}",
+                    reason=summary.get("reason", ""), exit_code=proc.returncode,
+                    land_sent=self._land_sent)  # fmt: skip
+        self.current = info
+        self.events.emit("flight-done", **info)
+
+    def close(self, wait_s: float = 120) -> None:
+        """On shutdown: LAND a flight still in progress and wait for ``fly`` to end."""
+        proc = self._proc
+        if proc is not None and proc.poll() is None:
+            self.land()
+            try:
+                proc.wait(timeout=wait_s)
+            except subprocess.TimeoutExpired:
+                pass
+
+
+def _summary(out: Path) -> dict[str, Any]:
+    try:
+        d = json.loads((out / "flight.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return d if isinstance(d, dict) else {}
+
+
+def scan(timeout_s: float = 10) -> list[str]:
+    """Crazyflies cflib finds (radio, USB, and virtual ones on udp://127.0.0.1:19850-19859),
+    scanned in a child process (a missing radio must not hang the server)."""
+    code = ("import cflib.crtp as c; c.init_drivers(enable_debug_driver=False); "
+            "print('\\n'.join(i[0] for i in c.scan_interfaces()))")  # fmt: skip
+    try:
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           timeout=timeout_s)  # fmt: skip
+    except subprocess.TimeoutExpired:
+        return []
+    return [ln.strip() for ln in r.stdout.splitlines() if "://" in ln]
