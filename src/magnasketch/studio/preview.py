@@ -1,6 +1,8 @@
-"""The preview before anything flies: ``draw``'s strokes and plan stages run into the drawing
-folder (so a rehearsal then reuses them, as a re-run of ``draw`` would), and the numbers the page
-shows. Runs in a worker process (:mod:`magnasketch.studio.jobs`), never in the server's loop.
+"""The preview before anything flies: ``draw``'s strokes and plan stages, run into the drawing
+folder's ``preview/`` (the rehearsal then draws into the folder itself from the start, as
+``draw`` into a new folder does: a reused stage is read back from its file, rounded), and the
+numbers the page shows. Runs in a worker process (:mod:`magnasketch.studio.jobs`), never in the
+server's loop.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ BATTERY_FLIGHT_S = 240.0
 """Flight time one battery gives a Crazyflie 2.1 carrying a stylus (s). Not in the configuration:
 Bitcraze quotes about 7 min for the bare 2.1 with its 250 mAh battery; a stylus, a Lighthouse deck
 and the landing reserve leave about 4 min, which this assumes."""
+PREVIEW = "preview"
+"""The sub-folder of a drawing folder the preview's stages write."""
 MAX_CANVAS_POINTS = 4000
 """Points sent to the page for its live canvas (strokes are thinned to this many in total)."""
 
@@ -35,7 +39,7 @@ def flight_estimate_s(draw_s: float, cfg: Any) -> float:
 
 def make_preview(choice: Choice, folder: Path) -> dict[str, Any]:
     """Strokes (``strokes.svg``, ``preview.png``) and plan (``reference.csv``) of ``choice`` in
-    ``folder`` by ``draw``'s own stages; returns the page's numbers: strokes in board mm (centre
+    ``folder/preview`` by ``draw``'s own stages (settings from ``folder/settings.toml``); returns the page's numbers: strokes in board mm (centre
     origin, y up), lengths in m, times in s, the batteries, notes and the equivalent command."""
     from magnasketch.pipeline import stages
     from magnasketch.planning.summary import summarize
@@ -43,7 +47,7 @@ def make_preview(choice: Choice, folder: Path) -> dict[str, Any]:
     settings = folder / "settings.toml"
     cfg = choice.config(settings)
     said: list[str] = []
-    run = stages.DrawRun.open(choice.spec, folder, cfg, said.append, None)
+    run = stages.DrawRun.open(choice.spec, folder / PREVIEW, cfg, said.append, None)
     drawing, notes, key = stages.strokes(run)
     ref, _ = stages.reference(run, drawing, key)
     plan = summarize(ref)

@@ -95,6 +95,9 @@ def create_app(studio: Studio) -> Starlette:
             return _error("not found", 404)
         return FileResponse(STATIC / name, media_type=STATIC_FILES[name])
 
+    async def favicon(request: Request) -> Response:
+        return Response(status_code=204)
+
     async def state(request: Request) -> Response:
         return JSONResponse({
             "examples": examples(), "shapes": list(SHAPES), "options": option_help(),
@@ -210,7 +213,7 @@ def create_app(studio: Studio) -> Starlette:
             studio.previewer.close()
 
     routes = [
-        Route("/", index), Route("/static/{name}", static), Route("/api/state", state),
+        Route("/", index), Route("/static/{name}", static), Route("/favicon.ico", favicon), Route("/api/state", state),
         Route("/api/upload", upload, methods=["POST"]),
         Route("/api/preview", preview, methods=["POST"]),
         Route("/api/rehearse", rehearse, methods=["POST"]),

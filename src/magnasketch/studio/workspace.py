@@ -2,7 +2,8 @@
 
 Layout: ``uploads/<sha256[:16]>.<ext>`` (uploaded drawings, named by their bytes) and
 ``drawings/<id>/`` (one ``draw`` output folder per input and settings: the files ``draw`` writes,
-plus ``settings.toml`` and ``flights/NNN/`` for the flights flown from it). The page only ever
+plus ``settings.toml``, ``preview/`` (the strokes and plan stages of the preview) and
+``flights/NNN/`` for the flights flown from it). The page only ever
 names things by these ids and by a fixed list of file names; nothing it sends becomes a path.
 """
 
@@ -88,6 +89,8 @@ class Workspace:
         if name not in DRAWING_FILES:
             raise UserError(f"no such file {_shown(name)}")
         path = self.drawing_dir(drawing_id) / name
+        if not path.is_file() and name == "preview.png":  # not rehearsed yet: the preview's
+            path = path.parent / "preview" / name
         if not path.is_file():
             raise UserError(f"{name} is not there yet")
         return path

@@ -14,11 +14,11 @@ function show(msg) {
 }
 
 async function api(path, body, raw) {
-  const opts = { method: body === undefined ? "GET" : "POST", headers: { "X-Studio-Token": TOKEN } };
+  const opts = { method: body === undefined && !raw ? "GET" : "POST", headers: { "X-Studio-Token": TOKEN } };
   if (raw) { opts.body = raw.data; opts.headers["X-Filename"] = raw.name; }
   else if (body !== undefined) { opts.body = JSON.stringify(body); opts.headers["Content-Type"] = "application/json"; }
   let r;
-  try { r = await fetch(path, opts); } catch (e) { throw new Error("the studio server does not answer: is it running?"); }
+  try { r = await fetch(path, opts); } catch (e) { throw new Error(`the studio server does not answer (${e.message}): is it running?`); }
   let d = {};
   try { d = await r.json(); } catch (e) { d = { error: `the server answered ${r.status}` }; }
   if (!r.ok) throw new Error(d.error || `the server answered ${r.status}`);
