@@ -18,13 +18,13 @@ import pytest
 from results.conftest import chromium_exe  # noqa: F401 - the shared chromium fixture
 
 FAST_TOML = """\
-# quick drawings for the tests: the paper's cached hover MPC, one learning flight
+# quick drawings for the tests: the paper's cached hover MPC, three learning flights
 [mpc]
 linearization = "hover"
 horizon = 10
 
 [flight]
-compensation_iterations = 1
+compensation_iterations = 3
 """
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "studio"
 

@@ -3,9 +3,8 @@ limits, ids instead of paths, and one-line messages for bad input. No job is sta
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import warnings
+from pathlib import Path
 
 import pytest
 

@@ -22,10 +22,10 @@ from magnasketch.flightlog import MODES
 from .browser import click, drop_file, events, open_page, post, press_space, shot, text
 from .conftest import Running
 
-CIRCLE_SVG = ('<svg xmlns="http://www.w3.org/2000/svg" width="200" height="200" '
-              'viewBox="0 0 200 200"><circle cx="100" cy="100" r="75" fill="none" '
+CIRCLE_SVG = ('<svg xmlns="http://www.w3.org/2000/svg" width="250" height="250" '
+              'viewBox="0 0 250 250"><circle cx="125" cy="125" r="100" fill="none" '
               'stroke="black"/></svg>')  # fmt: skip
-"""75 px at 96 dpi: a 20 mm radius circle at native size (fit shrink)."""
+"""100 px at 96 dpi: a 26.5 mm radius circle at native size (fit shrink)."""
 COMPARED = ("strokes.svg", "preview.png", "reference.csv", "trajectory.csv", "setpoints.csv",
             "log.csv", "ink.png", "metrics.json")  # fmt: skip
 """The CLI and the studio write these byte for byte alike; report.html and replay.html embed the
@@ -45,28 +45,36 @@ def page(chromium_exe: str, studio: Running) -> Iterator[Browser]:
 
 
 @pytest.fixture(scope="module")
-def drawn(page: Browser, studio: Running) -> dict:
-    """Drop the circle SVG with fit 'shrink', see the preview, rehearse it; the drawing's id and
-    the rehearsal's wall time."""
+def drawn(page: Browser, studio: Running, tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """Drop the circle SVG with fit 'shrink', see the preview, rehearse it; the drawing's id, its
+    folder, and the CLI run of the command the preview shows (started at the same time)."""
     shot(page, "01-page")
     page.evaluate("document.getElementById('opt-fit').value = 'shrink'")
     drop_file(page, "circle.svg", CIRCLE_SVG)
     page.wait_for("!document.getElementById('preview').hidden", timeout_s=60)
     page.wait_for("document.getElementById('preview-img').naturalWidth > 0")
     shot(page, "02-preview", "step-preview")
+    # the command the page shows, run as it is (only -o changed), alongside the rehearsal
+    args = shlex.split(text(page, "command"))
+    assert args[0] == "magnasketch" and args[-2] == "-o"
+    cli_out = tmp_path_factory.mktemp("cli") / "out"
+    cli = subprocess.Popen([sys.executable, "-m", "magnasketch", *args[1:-1], str(cli_out)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     t0 = time.monotonic()
     click(page, "rehearse")
     page.wait_for("!document.getElementById('rehearse-result').hidden", timeout_s=180)
     page.wait_for("S.inkImg && S.inkImg.complete && S.inkImg.naturalWidth > 0")
     shot(page, "03-rehearsed", "step-rehearse")
-    return {"id": page.evaluate("S.drawing"), "rehearse_s": time.monotonic() - t0}
+    folder = Path(args[-1])
+    return {"id": page.evaluate("S.drawing"), "rehearse_s": time.monotonic() - t0, "cli": cli,
+            "cli_out": cli_out, "folder": folder}  # fmt: skip
 
 
 def test_preview_shows_the_strokes_order_time_and_batteries(page: Browser, drawn: dict) -> None:
     nums = text(page, "preview-numbers")
     assert "1 (0 pen lifts)" in nums  # one stroke, no lift
     length_mm = page.evaluate("S.preview.summary.pen_down_m") * 1e3
-    assert 2 * 3.14159 * 20 * 0.97 < length_mm < 2 * 3.14159 * 20 * 1.03  # r 75 px = 19.8 mm
+    assert 2 * 3.14159 * 26.46 * 0.97 < length_mm < 2 * 3.14159 * 26.46 * 1.03
     assert "estimated flight time" in nums and "batteries" in nums
     assert page.evaluate("S.preview.batteries") == 1
     flight_s = page.evaluate("S.preview.flight_s")
@@ -97,17 +105,13 @@ def test_rehearsal_shows_ink_over_strokes_and_the_reports_verdict(
     assert [e for e in page.requests() if "/replay.html" in e] == []  # a link, not loaded
 
 
-def test_the_cli_makes_the_same_files(page: Browser, drawn: dict, studio: Running,
-                                      tmp_path: Path) -> None:  # fmt: skip
-    """The command the page shows, run as it is (only -o changed), writes the same files."""
-    args = shlex.split(text(page, "command"))
-    assert args[0] == "magnasketch" and args[-2] == "-o"
-    src = Path(args[-1])
-    res = subprocess.run([sys.executable, "-m", "magnasketch", *args[1:-1], str(tmp_path / "cli")],
-                         capture_output=True, text=True, timeout=300)  # fmt: skip
-    assert res.returncode == 0, res.stderr
+def test_the_cli_makes_the_same_files(drawn: dict) -> None:
+    """``magnasketch draw`` with the arguments the page shows writes the studio's files."""
+    out, err = drawn["cli"].communicate(timeout=300)
+    assert drawn["cli"].returncode == 0, err
+    assert "report:" in out
     for name in COMPARED:
-        assert (tmp_path / "cli" / name).read_bytes() == (src / name).read_bytes(), name
+        assert (drawn["cli_out"] / name).read_bytes() == (drawn["folder"] / name).read_bytes(), name
 
 
 def test_fly_on_sim_server_and_land_mid_drawing_after_a_reload(
@@ -124,9 +128,9 @@ def test_fly_on_sim_server_and_land_mid_drawing_after_a_reload(
     page.wait_for("S.tel && ['takeoff', 'goto', 'descend', 'hold'].includes(S.tel.mode)", 30)
     page.call("Page.reload")  # the page goes away mid-flight; the flight does not
     page.wait_for("document.readyState === 'complete' && S.flying === true", 30)
-    page.wait_for("S.tel && S.tel.mode === 'draw' && S.ink.length > 5", 30)
-    shot(page, "05-flying", "step-fly")
-    press_space(page)
+    page.wait_for("S.tel && S.tel.mode === 'draw' && S.ink.filter(Boolean).length > 3", 30)
+    press_space(page)  # LAND as soon as the ink shows: the screenshot after it shows the ink
+    shot(page, "05-landing", "step-fly")
     page.wait_for("S.flight && S.flight.status && S.flying === false", 60)
     assert page.evaluate("S.flight.status") == "aborted"
     assert page.evaluate("S.flight.land_sent") is True

@@ -51,6 +51,10 @@ class Studio:
     token: str = field(default_factory=lambda: secrets.token_urlsafe(24))
     events: Events = field(default_factory=Events)
     choices: dict[str, Choice] = field(default_factory=dict)
+    previews: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """The preview numbers and, once rehearsed, the run's numbers, by drawing id."""
+    last: str | None = None
+    """The drawing previewed last, which a reloaded page shows again."""
 
     def __post_init__(self) -> None:
         self.ws = Workspace(self.work)
@@ -65,6 +69,13 @@ class Studio:
         if c is None:
             raise UserError("unknown drawing: preview it first")
         return c, folder
+
+
+def _restored(studio: Studio) -> dict[str, Any] | None:
+    """What a reloaded page shows again: the flying drawing, else the last one previewed."""
+    cur = studio.flight.current
+    key = cur["drawing"] if cur and studio.flight.flying else studio.last
+    return studio.previews.get(key) if key else None
 
 
 def _error(msg: str, status: int = 400) -> JSONResponse:
@@ -103,6 +114,7 @@ def create_app(studio: Studio) -> Starlette:
             "examples": examples(), "shapes": list(SHAPES), "options": option_help(),
             "max_upload_bytes": MAX_UPLOAD_BYTES, "flight": studio.flight.current,
             "flying": studio.flight.flying, "rehearsing": studio.rehearsal.running,
+            "drawing": _restored(studio),
         })  # fmt: skip
 
     async def upload(request: Request) -> Response:
@@ -130,6 +142,8 @@ def create_app(studio: Studio) -> Starlette:
             studio.previewer = Previewer()
         result = await asyncio.wrap_future(studio.previewer.submit(choice, folder))
         studio.choices[choice.id] = choice
+        studio.previews[choice.id] = {"preview": {"drawing": choice.id, **result}}
+        studio.last = choice.id
         return JSONResponse({"drawing": choice.id, **result})
 
     async def rehearse(request: Request) -> Response:
@@ -198,6 +212,8 @@ def create_app(studio: Studio) -> Starlette:
                                  headers={"Cache-Control": "no-store"})  # fmt: skip
 
     def on_event(ev: dict[str, Any]) -> None:
+        if ev["kind"] == "rehearse-done" and ev.get("drawing") in studio.previews:
+            studio.previews[ev["drawing"]]["result"] = ev["result"]
         if ev["kind"] in LOGGED:
             rest = {k: v for k, v in ev.items() if k not in ("id", "kind", "time", "result")}
             log.warning("%s %s", ev["kind"], json.dumps(rest, default=str))

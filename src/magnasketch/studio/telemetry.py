@@ -1,6 +1,7 @@
 """Live telemetry of a flight from its ``log.csv`` as the ``fly`` command writes it (one row per
 controller tick, line-buffered): the drone's estimate on the board, height, battery, phase, how
-fast rows arrive, and the ink so far as the estimate shows it (its x, y while drawing)."""
+fast rows arrive, and the ink so far as the estimate shows it (its x, y while drawing with the
+stylus down: at most :data:`~magnasketch.flight.safety.PEN_DOWN_Z_M` above the board)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from magnasketch.flight.safety import PEN_DOWN_Z_M
 from magnasketch.flightlog import FLIGHTLOG_HEADER, MODES
 
 _COL = {name: i for i, name in enumerate(FLIGHTLOG_HEADER)}
@@ -30,7 +32,7 @@ class LogTail:
 
     def poll(self) -> dict[str, Any] | None:
         """The newest row as a telemetry sample (board frame, m; V; s), with ``ink_mm``: the new
-        drawing points in board mm, and ``rows_per_s`` over the last second of wall time; None if
+        drawing points in board mm (None where the stylus lifted), and ``rows_per_s`` over the last second of wall time; None if
         nothing new arrived."""
         try:
             with self.path.open("rb") as f:
@@ -53,12 +55,14 @@ class LogTail:
         now = time.monotonic()
         self._times = [t for t in self._times if now - t < 1.0] + [now] * len(rows)
         self.rows += len(rows)
-        ink = []
+        ink: list[list[float] | None] = []
         for r in rows:
-            if MODES[int(r[_COL["mode"]])] != "draw":
-                continue
-            x, y = r[_COL["est_x"]], r[_COL["est_y"]]
-            if not (math.isfinite(x) and math.isfinite(y)):
+            x, y, z = r[_COL["est_x"]], r[_COL["est_y"]], r[_COL["est_z"]]
+            down = MODES[int(r[_COL["mode"]])] == "draw" and z <= PEN_DOWN_Z_M
+            if not (down and math.isfinite(x) and math.isfinite(y)):
+                if self._last_ink is not None:  # the stylus lifted: the line breaks here
+                    ink.append(None)
+                    self._last_ink = None
                 continue
             last = self._last_ink
             if last is None or math.hypot(x - last[0], y - last[1]) >= INK_STEP_M:

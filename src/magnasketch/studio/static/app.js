@@ -45,6 +45,11 @@ async function init() {
   }
   S.flying = st.flying;
   if (st.flight) S.flight = st.flight;
+  if (st.drawing) {  // a reload: show the drawing again (and its rehearsal)
+    S.drawing = st.drawing.preview.drawing; S.preview = st.drawing.preview;
+    renderPreview();
+    if (st.drawing.result) renderResult(st.drawing.result);
+  }
   renderFlightState();
   listen();
 }
@@ -217,8 +222,7 @@ function renderTelemetry(t) {
     ["battery", `${f(t.vbat_V, 1, 2)} V`],
     ["link", `${t.rows_per_s} log rows/s (100 expected)`],
   ]);
-  if (t.ink_mm.length) { S.ink.push(...t.ink_mm); }
-  else if (t.mode !== "draw" && S.ink.length && S.ink[S.ink.length - 1] !== null) S.ink.push(null);
+  S.ink.push(...t.ink_mm);  // null: the stylus lifted there
   drawBoard();
   renderFlightState();
 }
