@@ -173,8 +173,8 @@ function drawBoard() {
   const t = S.tel;
   if (t && t.pos_m[0] !== null && t.pos_m[1] !== null) {
     const x = f.X(t.pos_m[0] * 1000), y = f.Y(t.pos_m[1] * 1000);
-    ctx.fillStyle = t.mode === "draw" ? "#d9534f" : "#f0ad4e";
-    ctx.beginPath(); ctx.arc(x, y, 7, 0, 2 * Math.PI); ctx.fill();
+    ctx.strokeStyle = t.mode === "draw" ? "#d9534f" : "#f0ad4e"; ctx.lineWidth = 3;
+    ctx.beginPath(); ctx.arc(x, y, 8, 0, 2 * Math.PI); ctx.stroke();  // a ring: the ink shows through
   }
 }
 
@@ -218,7 +218,7 @@ function renderTelemetry(t) {
     ["phase", t.mode],
     ["time", `${f(t.t_s, 1, 1)} s`],
     ["on the board", `x ${f(t.pos_m[0], 1000, 1)} mm, y ${f(t.pos_m[1], 1000, 1)} mm`],
-    ["height", `${f(t.pos_m[2], 1000, 1)} mm above the board`],
+    ["height", `z ${f(t.pos_m[2], 1000, 1)} mm (board frame: 0 = stylus on the board)`],
     ["battery", `${f(t.vbat_V, 1, 2)} V`],
     ["link", `${t.rows_per_s} log rows/s (100 expected)`],
   ]);
