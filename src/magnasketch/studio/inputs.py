@@ -71,10 +71,12 @@ def examples() -> list[str]:
 
 
 def choice_from_request(
-    body: Any, ws: Workspace, base_config: Path | None, preset: str | None
+    body: Any, ws: Workspace, base_config: Path | None, preset: str | None,
+    board: Path | None = None,
 ) -> Choice:
     """Check the page's JSON ``{"source": {"kind", "value"}, "options": {...}}`` and turn it into
-    a :class:`Choice`; UserError with one line saying what is wrong."""
+    a :class:`Choice` (settings: ``base_config``, then the ``board`` calibration TOML if given,
+    then the options); UserError with one line saying what is wrong."""
     if not isinstance(body, dict) or not isinstance(body.get("source"), dict):
         raise UserError("choose an input: a file, a text, a shape or an example")
     src, opts = body["source"], body.get("options") or {}
@@ -118,7 +120,7 @@ def choice_from_request(
     speed = _number(opts.get("speed"), "speed (m/s)", 0.01, 2.0)
     if speed is not None:
         extra["planning"] = {"speed_mps": speed}
-    return Choice(spec, flags, settings_toml(base_config, extra), preset)
+    return Choice(spec, flags, settings_toml(base_config, extra, board), preset)
 
 
 def _number(v: Any, what: str, lo: float, hi: float) -> float | None:
@@ -133,14 +135,24 @@ def _number(v: Any, what: str, lo: float, hi: float) -> float | None:
     return x
 
 
-def settings_toml(base: Path | None, extra: dict[str, dict[str, Any]]) -> str:
-    """The TOML text of ``base`` (a --config file, or nothing) with ``extra`` on top."""
+def settings_toml(
+    base: Path | None, extra: dict[str, dict[str, Any]], board: Path | None = None
+) -> str:
+    """The TOML text of ``base`` (a --config file, or nothing), with the sections of ``board`` (a
+    calibrate-board TOML) and then ``extra`` on top."""
     data: dict[str, Any] = {}
-    if base is not None:
+    for layer in (base, board):
+        if layer is None:
+            continue
         try:
-            data = tomllib.loads(base.read_text(encoding="utf-8"))
+            more = tomllib.loads(layer.read_text(encoding="utf-8"))
         except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-            raise UserError(f"config file {base}: {e}") from None
+            raise UserError(f"config file {layer}: {e}") from None
+        for k, v in more.items():
+            if isinstance(v, dict) and isinstance(data.get(k), dict):
+                data[k].update(v)
+            else:
+                data[k] = v
     for sec, table in extra.items():
         data.setdefault(sec, {}).update(table)
     top = [f"{k} = {_toml(v)}" for k, v in data.items() if not isinstance(v, dict)]

@@ -27,6 +27,7 @@ from starlette.routing import Route
 
 from magnasketch.errors import UserError
 from magnasketch.studio import flightjob
+from magnasketch.studio.calibration import Calibration
 from magnasketch.studio.flightjob import Flight, check_uri
 from magnasketch.studio.inputs import SHAPES, Choice, choice_from_request, examples, option_help
 from magnasketch.studio.jobs import Events, Previewer, Rehearsal
@@ -36,7 +37,7 @@ STATIC = Path(__file__).resolve().parent / "static"
 STATIC_FILES = {"app.js": "text/javascript", "style.css": "text/css"}
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 LOGGED = ("rehearse-start", "rehearse-done", "rehearse-error", "checks-done", "flight-start",
-          "land-sent", "flight-done")  # fmt: skip
+          "land-sent", "flight-done", "calib-start", "calib-done")  # fmt: skip
 log = logging.getLogger("magnasketch.studio")
 
 
@@ -61,6 +62,12 @@ class Studio:
         self.previewer: Previewer | None = None
         self.rehearsal = Rehearsal(self.events)
         self.flight = Flight(self.events, self.preset)
+        self.calibration = Calibration(self.events, self.board_path, self.preset, self.base_config)
+
+    @property
+    def board_path(self) -> Path:
+        """The work folder's board calibration (calibrate-board's TOML), once measured."""
+        return self.work / "board.toml"
 
     def choice(self, drawing_id: Any) -> tuple[Choice, Path]:
         """The choice and folder of a drawing previewed in this session (UserError otherwise)."""
@@ -114,7 +121,8 @@ def create_app(studio: Studio) -> Starlette:
             "examples": examples(), "shapes": list(SHAPES), "options": option_help(),
             "max_upload_bytes": MAX_UPLOAD_BYTES, "flight": studio.flight.current,
             "flying": studio.flight.flying, "rehearsing": studio.rehearsal.running,
-            "drawing": _restored(studio),
+            "drawing": _restored(studio), "calibrating": studio.calibration.running,
+            "board_toml": studio.board_path.read_text() if studio.board_path.is_file() else None,
         })  # fmt: skip
 
     async def upload(request: Request) -> Response:
@@ -132,8 +140,9 @@ def create_app(studio: Studio) -> Starlette:
         return JSONResponse({"upload": studio.ws.save_upload(name, bytes(data))})
 
     async def preview(request: Request) -> Response:
+        board = studio.board_path if studio.board_path.is_file() else None
         choice = choice_from_request(await _json(request), studio.ws, studio.base_config,
-                                     studio.preset)  # fmt: skip
+                                     studio.preset, board)  # fmt: skip
         folder = studio.ws.drawing_dir(choice.id, create=True)
         from magnasketch.fileio import atomic_write_text
 
@@ -169,8 +178,29 @@ def create_app(studio: Studio) -> Starlette:
         uri = check_uri(body.get("uri"))
         if studio.rehearsal.running:
             raise UserError("a rehearsal is running: wait for it before flying")
+        if studio.calibration.running:
+            raise UserError("a board calibration is running: finish or cancel it before flying")
         return JSONResponse(studio.flight.start(body["drawing"], folder,
                                                 studio.ws.new_flight_dir(body["drawing"]), uri))  # fmt: skip
+
+    async def calibrate(request: Request) -> Response:
+        body = await _json(request)
+        uri = check_uri(body.get("uri"))
+        if studio.flight.flying:
+            raise UserError("a flight is in progress: LAND it first")
+        try:
+            grid = int(body.get("grid", 5))
+        except (TypeError, ValueError):
+            raise UserError("grid: give a number of points per side") from None
+        return JSONResponse({"points": await asyncio.to_thread(studio.calibration.start, uri, grid)})
+
+    async def calibrate_next(request: Request) -> Response:
+        studio.calibration.measured()
+        return JSONResponse({"ok": True})
+
+    async def calibrate_cancel(request: Request) -> Response:
+        studio.calibration.cancel()
+        return JSONResponse({"ok": True})
 
     async def land(request: Request) -> Response:
         return JSONResponse({"message": studio.flight.land()})
@@ -225,6 +255,7 @@ def create_app(studio: Studio) -> Starlette:
         yield
         await asyncio.to_thread(studio.flight.close)
         studio.rehearsal.stop()
+        studio.calibration.cancel()
         if studio.previewer is not None:
             studio.previewer.close()
 
@@ -236,6 +267,9 @@ def create_app(studio: Studio) -> Starlette:
         Route("/api/rehearse/stop", rehearse_stop, methods=["POST"]),
         Route("/api/checks", checks, methods=["POST"]), Route("/api/fly", fly, methods=["POST"]),
         Route("/api/land", land, methods=["POST"]), Route("/api/scan", scan),
+        Route("/api/calibrate", calibrate, methods=["POST"]),
+        Route("/api/calibrate/next", calibrate_next, methods=["POST"]),
+        Route("/api/calibrate/cancel", calibrate_cancel, methods=["POST"]),
         Route("/api/events", events),
         Route("/api/drawing/{id}/{name}", drawing_file),
         Route("/api/flight/{id}/{n:int}/{name}", flight_file),

@@ -50,6 +50,8 @@ async function init() {
     renderPreview();
     if (st.drawing.result) renderResult(st.drawing.result);
   }
+  if (st.board_toml) $("board-toml").textContent = st.board_toml;
+  drawCalib();
   renderFlightState();
   listen();
 }
@@ -232,11 +234,42 @@ async function land() {
   catch (e) { show("LAND: " + e.message); }
 }
 
+// ----- board calibration -----
+function drawCalib() {
+  const c = $("calib-canvas"), ctx = c.getContext("2d"), f = frame(c), cal = S.calib;
+  ctx.clearRect(0, 0, c.width, c.height);
+  boardRect(ctx, f);
+  if (!cal) return;
+  cal.points.forEach((p, i) => {
+    const x = f.X(p.mm[0]), y = f.Y(p.mm[1]), done = i < cal.done, now = i === cal.step - 1 && !cal.finished;
+    ctx.beginPath(); ctx.arc(x, y, now ? 10 : 6, 0, 2 * Math.PI);
+    ctx.fillStyle = done ? "#3c9d5d" : "#fff"; ctx.fill();
+    ctx.strokeStyle = now ? "#d9534f" : "#667"; ctx.lineWidth = now ? 3 : 1.5; ctx.stroke();
+    ctx.fillStyle = "#1f2a44"; ctx.font = "12px sans-serif"; ctx.fillText(String(i + 1), x + 9, y - 9);
+  });
+}
+
+function onCalib(ev) {
+  switch (ev.kind) {
+    case "calib-start": S.calib = { points: ev.points, step: 0, done: 0, finished: false }; $("calib-log").textContent = ""; $("calib-prompt").textContent = "connecting…"; $("calib-cancel").disabled = false; $("calib-start").disabled = true; break;
+    case "calib-prompt": S.calib.step = ev.step; S.calib.done = ev.step - 1; $("calib-prompt").textContent = `${ev.step}/${S.calib.points.length}: ${ev.text}`; $("calib-next").disabled = false; break;
+    case "calib-line": line("calib-log", ev.text); break;
+    case "calib-done":
+      S.calib.finished = true; S.calib.done = ev.ok ? S.calib.points.length : S.calib.done;
+      $("calib-prompt").textContent = ev.ok ? "Board measured: new previews use it." : `Calibration stopped: ${ev.message}`;
+      $("board-toml").textContent = ev.board_toml || "";
+      $("calib-next").disabled = true; $("calib-cancel").disabled = true; $("calib-start").disabled = false;
+      break;
+  }
+  drawCalib();
+}
+
 // ----- events -----
 function line(id, text) { const el = $(id); el.textContent += text + "\n"; el.scrollTop = el.scrollHeight; }
 
 function onEvent(ev) {
   const mine = !ev.drawing || ev.drawing === S.drawing;
+  if (ev.kind.startsWith("calib-")) { onCalib(ev); return; }
   switch (ev.kind) {
     case "rehearse-start": if (mine) { $("rehearse-log").textContent = ""; $("stage").textContent = "starting…"; $("rehearse-stop").disabled = false; $("rehearse").disabled = true; } break;
     case "rehearse-line": if (mine) line("rehearse-log", ev.text); break;
@@ -306,6 +339,15 @@ $("fly").addEventListener("click", async () => {
   try { await api("/api/fly", { drawing: S.drawing, uri: $("uri").value.trim() }); } catch (e) { show(e.message); }
 });
 $("land").addEventListener("click", land);
+$("calib-start").addEventListener("click", async () => {
+  show("");
+  try { await api("/api/calibrate", { uri: $("uri").value.trim(), grid: Number($("grid").value) }); } catch (e) { show(e.message); }
+});
+$("calib-next").addEventListener("click", async () => {
+  $("calib-next").disabled = true;
+  try { await api("/api/calibrate/next", {}); } catch (e) { show(e.message); }
+});
+$("calib-cancel").addEventListener("click", () => api("/api/calibrate/cancel", {}).catch((e) => show(e.message)));
 document.addEventListener("keydown", (e) => {
   const typing = e.target instanceof HTMLInputElement || e.target instanceof HTMLTextAreaElement;
   if (e.code === "Space" && (S.flying || !typing)) {  // in flight, space lands even while typing
