@@ -58,6 +58,8 @@ class Flight:
         self._proc: subprocess.Popen[bytes] | None = None
         self._land_sent = False
         self.current: dict[str, Any] | None = None
+        self.mode = "idle"
+        """The flight's phase in its latest log row (:data:`magnasketch.flightlog.MODES`)."""
 
     @property
     def flying(self) -> bool:
@@ -109,6 +111,7 @@ class Flight:
                 env={**os.environ, "PYTHONUNBUFFERED": "1"},
             )  # fmt: skip
             self._land_sent = False
+            self.mode = "idle"
             self.current = {"drawing": drawing_id, "flight": number, "uri": uri,
                             "pid": self._proc.pid, "status": "flying"}  # fmt: skip
         self.events.emit("flight-start", **self.current)
@@ -117,13 +120,16 @@ class Flight:
         return dict(self.current)
 
     def land(self) -> str:
-        """LAND: Ctrl-C to the flying ``fly`` (once; more presses change nothing). Returns what
-        was done, for the page."""
+        """LAND: Ctrl-C to the flying ``fly`` (once; more presses change nothing; not after the
+        drone has landed, when ``fly`` restores the drone's parameters). Returns what was done,
+        for the page."""
         proc = self._proc
         if proc is None or proc.poll() is not None:
             return "nothing is flying"
         if self._land_sent:
             return "landing already requested"
+        if self.mode == "landed":  # Ctrl-C now would only interrupt putting the parameters back
+            return "the drone has landed; fly is putting its parameters back"
         try:
             os.kill(proc.pid, signal.SIGINT)
         except ProcessLookupError:
@@ -149,6 +155,7 @@ class Flight:
         while proc.poll() is None:
             tel = tail.poll()
             if tel is not None:
+                self.mode = tel["mode"]
                 self.events.emit("telemetry", flight=info["flight"], **tel)
             time.sleep(TELEMETRY_PERIOD_S)
         reader.join(timeout=5)

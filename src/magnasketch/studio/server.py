@@ -15,6 +15,7 @@ import hmac
 import json
 import logging
 import secrets
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -149,7 +150,11 @@ def create_app(studio: Studio) -> Starlette:
         atomic_write_text(folder / "settings.toml", choice.settings)
         if studio.previewer is None:
             studio.previewer = Previewer()
-        result = await asyncio.wrap_future(studio.previewer.submit(choice, folder))
+        try:
+            result = await asyncio.wrap_future(studio.previewer.submit(choice, folder))
+        except BrokenProcessPool:
+            studio.previewer = None
+            raise UserError("the preview worker stopped (out of memory?): try again") from None
         studio.choices[choice.id] = choice
         studio.previews[choice.id] = {"preview": {"drawing": choice.id, **result}}
         studio.last = choice.id
