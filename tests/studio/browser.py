@@ -31,6 +31,13 @@ def drop_file(b: Browser, name: str, text: str) -> None:
     )
 
 
+def pick_file(b: Browser, selector: str, path: Path) -> None:
+    """Choose ``path`` in the file input ``selector``, as the file dialog does."""
+    root = b.call("DOM.getDocument")["root"]["nodeId"]
+    node = b.call("DOM.querySelector", {"nodeId": root, "selector": selector})["nodeId"]
+    b.call("DOM.setFileInputFiles", {"files": [str(path)], "nodeId": node})
+
+
 def click(b: Browser, element_id: str) -> None:
     b.evaluate(f"document.getElementById({json.dumps(element_id)}).click()")
 

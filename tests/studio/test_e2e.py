@@ -19,7 +19,17 @@ from results.cdp import Browser
 
 from magnasketch.flightlog import MODES
 
-from .browser import click, drop_file, events, open_page, post, press_space, shot, text
+from .browser import (
+    click,
+    drop_file,
+    events,
+    open_page,
+    pick_file,
+    post,
+    press_space,
+    shot,
+    text,
+)
 from .conftest import Running
 
 CIRCLE_SVG = ('<svg xmlns="http://www.w3.org/2000/svg" width="250" height="250" '
@@ -36,7 +46,7 @@ COMPARED = ("strokes.svg", "preview.png", "reference.csv", "trajectory.csv", "se
 def page(chromium_exe: str, studio: Running) -> Iterator[Browser]:
     b = Browser(chromium_exe, width=1280, height=1000)
     try:
-        for domain in ("Runtime", "Log", "Page", "Network"):
+        for domain in ("Runtime", "Log", "Page", "Network", "DOM"):
             b.call(f"{domain}.enable")
         open_page(b, f"{studio.base}/?token={studio.token}")
         yield b
@@ -112,6 +122,27 @@ def test_the_cli_makes_the_same_files(drawn: dict) -> None:
     assert "report:" in out
     for name in COMPARED:
         assert (drawn["cli_out"] / name).read_bytes() == (drawn["folder"] / name).read_bytes(), name
+
+
+def test_scoring_the_ink_and_a_photo_gives_the_scores_numbers(
+    page: Browser, drawn: dict, tmp_path: Path
+) -> None:
+    """The rehearsal's ink, then the same image picked as a "photo": the same numbers as
+    ``magnasketch score``."""
+    from magnasketch.score.run import score
+
+    click(page, "score-ink")
+    page.wait_for("document.getElementById('score-verdict').textContent.startsWith('Drew')", 60)
+    want = score(drawn["folder"], None).metrics["coverage"]
+    assert f"{want * 100:.1f} %" in text(page, "score-tables")
+    photo = tmp_path / "board.png"
+    photo.write_bytes((drawn["folder"] / "ink.png").read_bytes())
+    page.evaluate("document.getElementById('score-verdict').textContent = ''")
+    pick_file(page, "#photo", photo)
+    page.wait_for("document.getElementById('score-verdict').textContent.startsWith('Drew')", 60)
+    assert "uploads" in text(page, "score-source")  # the uploaded copy was scored
+    assert f"{want * 100:.1f} %" in text(page, "score-tables")
+    shot(page, "09-score", "step-score")
 
 
 def test_fly_on_sim_server_and_land_mid_drawing_after_a_reload(

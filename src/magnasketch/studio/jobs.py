@@ -65,6 +65,10 @@ class Previewer:
 
         return self._pool.submit(make_preview, choice, folder)
 
+    def run(self, fn: Callable[..., Any], *args: Any) -> Future:
+        """Run ``fn(*args)`` (a picklable library call) in the worker."""
+        return self._pool.submit(fn, *args)
+
     def close(self) -> None:
         """Stop the worker."""
         self._pool.shutdown(wait=False, cancel_futures=True)

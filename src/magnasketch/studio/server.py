@@ -207,6 +207,26 @@ def create_app(studio: Studio) -> Starlette:
         studio.calibration.cancel()
         return JSONResponse({"ok": True})
 
+    async def score(request: Request) -> Response:
+        from magnasketch.studio.scoring import score_numbers
+
+        body = await _json(request)
+        _, folder = studio.choice(body.get("drawing"))
+        strokes = folder / "strokes.svg"
+        if not strokes.is_file():
+            raise UserError("rehearse the drawing first: the score needs its strokes")
+        target = studio.ws.upload_path(body["upload"]) if body.get("upload") else folder
+        if target.suffix not in ("", ".png", ".jpg"):
+            raise UserError("score a photo: drop a PNG or JPEG of the board")
+        if studio.previewer is None:
+            studio.previewer = Previewer()
+        try:
+            res = await asyncio.wrap_future(studio.previewer.run(score_numbers, target, strokes))
+        except BrokenProcessPool:
+            studio.previewer = None
+            raise UserError("the scoring worker stopped (out of memory?): try again") from None
+        return JSONResponse(res, headers={"Cache-Control": "no-store"})
+
     async def land(request: Request) -> Response:
         return JSONResponse({"message": studio.flight.land()})
 
@@ -273,6 +293,7 @@ def create_app(studio: Studio) -> Starlette:
         Route("/api/checks", checks, methods=["POST"]), Route("/api/fly", fly, methods=["POST"]),
         Route("/api/land", land, methods=["POST"]), Route("/api/scan", scan),
         Route("/api/calibrate", calibrate, methods=["POST"]),
+        Route("/api/score", score, methods=["POST"]),
         Route("/api/calibrate/next", calibrate_next, methods=["POST"]),
         Route("/api/calibrate/cancel", calibrate_cancel, methods=["POST"]),
         Route("/api/events", events),

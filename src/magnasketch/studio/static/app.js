@@ -187,14 +187,7 @@ function renderResult(r) {
   $("verdict").textContent = r.verdict || "No verdict: the flight wrote no metrics.";
   const ul = $("warnings"); ul.replaceChildren();
   for (const w of r.warnings) { const li = document.createElement("li"); li.textContent = w; ul.append(li); }
-  const box = $("tables"); box.replaceChildren();
-  for (const [title, rows] of r.tables) {
-    if (!rows.length) continue;
-    const t = document.createElement("table"); t.className = "metrics";
-    t.createCaption().textContent = title;
-    for (const [k, v] of rows) { const tr = t.insertRow(); tr.insertCell().textContent = k; tr.insertCell().textContent = v; }
-    box.append(t);
-  }
+  tables($("tables"), r.tables);
   $("report-link").href = fileUrl("report.html");
   $("replay-link").href = fileUrl("replay.html");
   S.inkImg = new Image();
@@ -202,6 +195,31 @@ function renderResult(r) {
   S.inkImg.src = fileUrl("ink.png") + `&v=${Date.now()}`;
   drawInk();
   $("checks").disabled = false;
+  $("score-ink").disabled = false;
+}
+
+function tables(box, groups) {
+  box.replaceChildren();
+  for (const [title, rows] of groups) {
+    if (!rows.length) continue;
+    const t = document.createElement("table"); t.className = "metrics";
+    t.createCaption().textContent = title;
+    for (const [k, v] of rows) { const tr = t.insertRow(); tr.insertCell().textContent = k; tr.insertCell().textContent = v; }
+    box.append(t);
+  }
+}
+
+// ----- score -----
+async function scoreIt(upload) {
+  show(""); $("score-verdict").textContent = "Scoring…";
+  try {
+    const d = await api("/api/score", { drawing: S.drawing, upload });
+    $("score-source").textContent = d.source;
+    const ul = $("score-notes"); ul.replaceChildren();
+    for (const n of d.notes) { const li = document.createElement("li"); li.textContent = n; ul.append(li); }
+    $("score-verdict").textContent = d.verdict || "No verdict.";
+    tables($("score-tables"), d.tables);
+  } catch (e) { $("score-verdict").textContent = ""; show(e.message); }
 }
 
 // ----- fly -----
@@ -339,6 +357,13 @@ $("fly").addEventListener("click", async () => {
   try { await api("/api/fly", { drawing: S.drawing, uri: $("uri").value.trim() }); } catch (e) { show(e.message); }
 });
 $("land").addEventListener("click", land);
+$("score-ink").addEventListener("click", () => scoreIt(null));
+$("photo").addEventListener("change", async (e) => {
+  if (!e.target.files.length) return;
+  const f = e.target.files[0];
+  try { const d = await api("/api/upload", undefined, { data: f, name: f.name }); await scoreIt(d.upload); }
+  catch (err) { show(err.message); }
+});
 $("calib-start").addEventListener("click", async () => {
   show("");
   try { await api("/api/calibrate", { uri: $("uri").value.trim(), grid: Number($("grid").value) }); } catch (e) { show(e.message); }
