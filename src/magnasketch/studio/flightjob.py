@@ -93,9 +93,12 @@ class Flight:
         self.events.emit("checks-done", drawing=drawing_id, **res)
         return res
 
-    def start(self, drawing_id: str, folder: Path, flight_dir: tuple[int, Path], uri: str) -> dict:
-        """Start ``fly`` for the drawing on ``uri``; refuses unless its checks passed lately and
-        nothing else flies."""
+    def start(self, drawing_id: str, folder: Path, flight_dir: tuple[int, Path], uri: str,
+              refine_flights: int = 0) -> dict:  # fmt: skip
+        """Start ``fly`` for the drawing on ``uri`` into ``flight_dir`` (number, folder) or, with
+        ``refine_flights``, ``refine`` that many flights (its ``refine/flight_K/`` folders,
+        the best setpoints written back); refuses unless the checks passed lately and nothing
+        else flies."""
         with self._lock:
             if self.flying:
                 raise UserError("a flight is in progress: LAND it first")
@@ -106,6 +109,11 @@ class Flight:
             number, out = flight_dir
             args = [*_fly_args(folder / "setpoints.csv", uri, folder / "settings.toml",
                                self.preset), "-o", str(out)]  # fmt: skip
+            if refine_flights:
+                args = [sys.executable, "-m", "magnasketch", "refine", str(folder), "--uri", uri,
+                        "--flights", str(refine_flights), "--yes", "-c",
+                        str(folder / "settings.toml"), *(["--preset", self.preset]
+                                                         if self.preset else [])]  # fmt: skip
             self._proc = subprocess.Popen(
                 args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
                 env={**os.environ, "PYTHONUNBUFFERED": "1"},
@@ -113,9 +121,11 @@ class Flight:
             self._land_sent = False
             self.mode = "idle"
             self.current = {"drawing": drawing_id, "flight": number, "uri": uri,
-                            "pid": self._proc.pid, "status": "flying"}  # fmt: skip
+                            "pid": self._proc.pid, "status": "flying",
+                            "refine": refine_flights}  # fmt: skip
         self.events.emit("flight-start", **self.current)
-        threading.Thread(target=self._relay, args=(self._proc, out, dict(self.current)),
+        follow = folder / "refine" if refine_flights else None
+        threading.Thread(target=self._relay, args=(self._proc, out, dict(self.current), follow),
                          name="studio-flight", daemon=True).start()  # fmt: skip
         return dict(self.current)
 
@@ -138,7 +148,10 @@ class Flight:
         self.events.emit("land-sent", pid=proc.pid)
         return "LAND sent: the stylus lifts and the drone lands"
 
-    def _relay(self, proc: subprocess.Popen[bytes], out: Path, info: dict[str, Any]) -> None:
+    def _relay(self, proc: subprocess.Popen[bytes], out: Path, info: dict[str, Any],
+               follow: Path | None) -> None:  # fmt: skip
+        """Relay the child's lines and its log's telemetry until it ends (``follow``: refine's
+        folder, whose newest ``flight_K/log.csv`` is the flight in the air)."""
         tail = LogTail(out / "log.csv")
         lines: list[str] = []
 
@@ -153,17 +166,23 @@ class Flight:
         reader = threading.Thread(target=read_output, daemon=True)
         reader.start()
         while proc.poll() is None:
+            if follow is not None:
+                newest = _newest_flight(follow)
+                if newest is not None and newest != tail.path:
+                    tail = LogTail(newest)
             tel = tail.poll()
             if tel is not None:
                 self.mode = tel["mode"]
-                self.events.emit("telemetry", flight=info["flight"], **tel)
+                self.events.emit("telemetry", flight=info["flight"], run=tail.path.parent.name,
+                                 **tel)  # fmt: skip
             time.sleep(TELEMETRY_PERIOD_S)
         reader.join(timeout=5)
         tel = tail.poll()
         if tel is not None:
-            self.events.emit("telemetry", flight=info["flight"], **tel)
+            self.events.emit("telemetry", flight=info["flight"], run=tail.path.parent.name,
+                             **tel)  # fmt: skip
         atomic_write_text(out / "output.txt", "\n".join(lines) + "\n")
-        summary = _summary(out)
+        summary = _summary(out) if follow is None else _refine_summary(proc.returncode)
         info.update(status=summary.get("status") or f"exit code {proc.returncode}",
                     reason=summary.get("reason", ""), exit_code=proc.returncode,
                     land_sent=self._land_sent)  # fmt: skip
@@ -179,6 +198,24 @@ class Flight:
                 proc.wait(timeout=wait_s)
             except subprocess.TimeoutExpired:
                 pass
+
+
+def _newest_flight(refine_dir: Path) -> Path | None:
+    """The log of refine's newest flight folder (``flight_K``), if any."""
+    try:
+        ks = [int(p.name[7:]) for p in refine_dir.glob("flight_*") if p.name[7:].isdigit()]
+    except OSError:
+        return None
+    return refine_dir / f"flight_{max(ks)}" / "log.csv" if ks else None
+
+
+def _refine_summary(code: int | None) -> dict[str, Any]:
+    """How a refine run ended, from its exit code (it prints the details)."""
+    if code == 0:
+        return {"status": "refined", "reason": "the best setpoints were written back"}
+    if code == 130:
+        return {"status": "aborted", "reason": "LAND: landed, the best setpoints so far kept"}
+    return {"status": f"exit code {code}", "reason": "see the lines above"}
 
 
 def _summary(out: Path) -> dict[str, Any]:

@@ -185,8 +185,12 @@ def create_app(studio: Studio) -> Starlette:
             raise UserError("a rehearsal is running: wait for it before flying")
         if studio.calibration.running:
             raise UserError("a board calibration is running: finish or cancel it before flying")
+        refine = body.get("refine") or 0
+        if not isinstance(refine, int) or not 0 <= refine <= 20:
+            raise UserError("refine: give 1 to 20 flights")
         return JSONResponse(studio.flight.start(body["drawing"], folder,
-                                                studio.ws.new_flight_dir(body["drawing"]), uri))  # fmt: skip
+                                                studio.ws.new_flight_dir(body["drawing"]), uri,
+                                                refine))  # fmt: skip
 
     async def calibrate(request: Request) -> Response:
         body = await _json(request)

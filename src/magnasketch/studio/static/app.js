@@ -228,10 +228,12 @@ function renderFlightState() {
   pill.textContent = S.flying ? `flying (${S.tel ? S.tel.mode : "starting"})` : (S.flight ? `last flight: ${S.flight.status}` : "on the ground");
   pill.className = "pill" + (S.flying ? " flying" : "");
   $("fly").disabled = S.flying || !S.checksOk;
+  $("refine").disabled = S.flying || !S.checksOk;
   $("checks").disabled = S.flying || !S.result;
 }
 
 function renderTelemetry(t) {
+  if (t.run !== S.run) { S.ink = []; S.run = t.run; }  // refine: a new flight, a wiped board
   S.tel = t;
   const f = (v, k, d) => (v === null || v === undefined ? "–" : (v * k).toFixed(d));
   numbers($("telemetry"), [
@@ -355,6 +357,11 @@ $("checks").addEventListener("click", async () => {
 $("fly").addEventListener("click", async () => {
   show("");
   try { await api("/api/fly", { drawing: S.drawing, uri: $("uri").value.trim() }); } catch (e) { show(e.message); }
+});
+$("refine").addEventListener("click", async () => {
+  show("");
+  try { await api("/api/fly", { drawing: S.drawing, uri: $("uri").value.trim(), refine: Number($("refine-n").value) }); }
+  catch (e) { show(e.message); }
 });
 $("land").addEventListener("click", land);
 $("score-ink").addEventListener("click", () => scoreIt(null));
