@@ -47,3 +47,27 @@ def test_only_crazyflie_uris_reach_the_command_line(bad: str) -> None:
     assert check_uri("radio://0/80/2M/E7E7E7E7E7") == "radio://0/80/2M/E7E7E7E7E7"
     with pytest.raises(UserError, match="URI|drone"):
         check_uri(bad)
+
+
+def test_children_get_ctrl_c_even_from_a_studio_that_ignores_it() -> None:
+    """A studio started as a background job of a script has SIGINT ignored, which a child would
+    inherit; the studio's children arm Ctrl-C first, so LAND still reaches them."""
+    import signal
+    import time
+
+    from magnasketch.studio.flightjob import MAGNASKETCH
+
+    from .conftest import free_udp_port
+
+    p = subprocess.Popen([*MAGNASKETCH, "sim-server", "--port", str(free_udp_port()),
+                          "--duration", "60"], stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))  # fmt: skip
+    try:
+        assert p.stderr is not None and "listening" in p.stderr.readline()
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        p.wait(timeout=20)
+        assert time.monotonic() - t0 < 20 and "served" in p.stderr.read()
+    finally:
+        p.kill()
+        p.wait()

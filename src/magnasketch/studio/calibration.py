@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 import threading
 from pathlib import Path
 from typing import Any
 
 from magnasketch.errors import UserError
+from magnasketch.studio.flightjob import MAGNASKETCH
 from magnasketch.studio.jobs import Events
 
 PROMPT = "then press Enter"
@@ -54,7 +54,7 @@ class Calibration:
         if grid not in (2, 3, 4, 5, 6):
             raise UserError("grid: 2 (corners, pose only) to 6 points per side")
         points = grid_points(self.preset, self.config, grid)
-        args = [sys.executable, "-m", "magnasketch", "calibrate-board", "--uri", uri,
+        args = [*MAGNASKETCH, "calibrate-board", "--uri", uri,
                 "-o", str(self.out), "--grid", str(grid)]  # fmt: skip
         if self.config is not None:
             args += ["-c", str(self.config)]

@@ -31,9 +31,20 @@ TELEMETRY_PERIOD_S = 0.05
 """How often the flight's log is read for the page (20 Hz)."""
 
 
+RESEND_AFTER_S = 3.0
+"""A LAND pressed again this long after the first, with the log still in a phase that aborts,
+sends the signal again (harmless in the air: the abort is already asked for)."""
+ABORTING = ("idle", "takeoff", "goto", "descend", "hold", "draw")
+"""Phases in which Ctrl-C to ``fly`` stops the flight (sequence.MONITORED, and idle)."""
+MAGNASKETCH = [sys.executable, "-c", "import signal, runpy; "
+               "signal.signal(signal.SIGINT, signal.default_int_handler); "
+               "runpy.run_module('magnasketch', run_name='__main__', alter_sys=True)"]  # fmt: skip
+"""``python -m magnasketch`` with Ctrl-C armed from its first line: a studio started where SIGINT
+is ignored (a background job of a script) must not pass that on to the flight it starts."""
+
+
 def _fly_args(setpoints: Path, uri: str, settings: Path, preset: str | None) -> list[str]:
-    args = [sys.executable, "-m", "magnasketch", "fly", str(setpoints), "--uri", uri,
-            "-c", str(settings)]  # fmt: skip
+    args = [*MAGNASKETCH, "fly", str(setpoints), "--uri", uri, "-c", str(settings)]
     return args + (["--preset", preset] if preset else [])
 
 
@@ -57,6 +68,7 @@ class Flight:
         self._passed: dict[tuple[str, str], float] = {}
         self._proc: subprocess.Popen[bytes] | None = None
         self._land_sent = False
+        self._land_sent_at = 0.0
         self.current: dict[str, Any] | None = None
         self.mode = "idle"
         """The flight's phase in its latest log row (:data:`magnasketch.flightlog.MODES`)."""
@@ -110,7 +122,7 @@ class Flight:
             args = [*_fly_args(folder / "setpoints.csv", uri, folder / "settings.toml",
                                self.preset), "-o", str(out)]  # fmt: skip
             if refine_flights:
-                args = [sys.executable, "-m", "magnasketch", "refine", str(folder), "--uri", uri,
+                args = [*MAGNASKETCH, "refine", str(folder), "--uri", uri,
                         "--flights", str(refine_flights), "--yes", "-c",
                         str(folder / "settings.toml"), *(["--preset", self.preset]
                                                          if self.preset else [])]  # fmt: skip
@@ -130,21 +142,23 @@ class Flight:
         return dict(self.current)
 
     def land(self) -> str:
-        """LAND: Ctrl-C to the flying ``fly`` (once; more presses change nothing; not after the
-        drone has landed, when ``fly`` restores the drone's parameters). Returns what was done,
-        for the page."""
+        """LAND: Ctrl-C to the flying ``fly``. Once; again only if the log still shows a phase
+        that aborts :data:`RESEND_AFTER_S` later; never after the drone has landed, when ``fly``
+        restores the drone's parameters. Returns what was done, for the page."""
         proc = self._proc
         if proc is None or proc.poll() is not None:
             return "nothing is flying"
-        if self._land_sent:
-            return "landing already requested"
         if self.mode == "landed":  # Ctrl-C now would only interrupt putting the parameters back
             return "the drone has landed; fly is putting its parameters back"
+        now = time.monotonic()
+        if self._land_sent and (now - self._land_sent_at < RESEND_AFTER_S
+                                or self.mode not in ABORTING):  # fmt: skip
+            return "landing already requested"
         try:
             os.kill(proc.pid, signal.SIGINT)
         except ProcessLookupError:
             return "nothing is flying"
-        self._land_sent = True
+        self._land_sent, self._land_sent_at = True, now
         self.events.emit("land-sent", pid=proc.pid)
         return "LAND sent: the stylus lifts and the drone lands"
 

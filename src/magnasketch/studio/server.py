@@ -274,7 +274,8 @@ def create_app(studio: Studio) -> Starlette:
         if ev["kind"] == "rehearse-done" and ev.get("drawing") in studio.previews:
             studio.previews[ev["drawing"]]["result"] = ev["result"]
         if ev["kind"] in LOGGED:
-            rest = {k: v for k, v in ev.items() if k not in ("id", "kind", "time", "result")}
+            rest = {k: v for k, v in ev.items()
+                    if k not in ("id", "kind", "time", "result", "lines", "points", "board_toml")}
             log.warning("%s %s", ev["kind"], json.dumps(rest, default=str))
 
     studio.events.listener = on_event
