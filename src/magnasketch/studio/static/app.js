@@ -250,8 +250,12 @@ function renderTelemetry(t) {
 }
 
 async function land() {
-  try { const d = await api("/api/land", {}); show(d.message); }
-  catch (e) { show("LAND: " + e.message); }
+  const t0 = performance.now();
+  try {
+    const d = await api("/api/land", {});
+    S.landMs = Math.round(performance.now() - t0);
+    show(`${d.message} (answered in ${S.landMs} ms)`);
+  } catch (e) { show("LAND: " + e.message); }
 }
 
 // ----- board calibration -----
