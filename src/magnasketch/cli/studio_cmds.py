@@ -49,7 +49,11 @@ def studio_cmd(
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         sock.bind((host, port))
     except OSError as e:
-        raise UserError(f"cannot serve on {host}:{port}: {e.strerror}; try another --port") from None
+        import errno
+
+        fix = ("try another --port" if e.errno == errno.EADDRINUSE
+               else "give an address of this machine with --host, e.g. 127.0.0.1")  # fmt: skip
+        raise UserError(f"cannot serve on {host}:{port}: {e.strerror}; {fix}") from None
     studio = Studio(work.resolve(), host=host, base_config=config, preset=preset)
     logging.basicConfig(stream=sys.stderr, level=logging.WARNING, format="studio: %(message)s")
     shown = f"[{host}]" if ":" in host else host
