@@ -146,3 +146,17 @@ def test_speed_goes_into_the_settings_the_cli_reads(tmp_path: Path) -> None:
     with pytest.raises(UserError, match="speed"):
         choice_from_request({"source": {"kind": "text", "value": "Hi"},
                              "options": {"speed": "-1"}}, ws, None, None)  # fmt: skip
+
+
+def test_a_refused_flight_leaves_no_flight_folder(client: TestClient, studio: Studio) -> None:
+    """Fly without checks: refused in one line, and no empty flights/NNN/ is made."""
+    r = client.post("/api/preview", json={"source": {"kind": "shape", "value": "circle"}},
+                    headers=auth(studio))  # fmt: skip
+    assert r.status_code == 200, r.text
+    d = r.json()["drawing"]
+    r = client.post("/api/fly", json={"drawing": d, "uri": "udp://127.0.0.1:19850"},
+                    headers=auth(studio))  # fmt: skip
+    assert r.status_code == 400 and "pre-flight checks" in r.json()["error"]
+    assert not (studio.work / "drawings" / d / "flights").exists()
+    if studio.previewer is not None:
+        studio.previewer.close()

@@ -17,6 +17,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -105,9 +106,10 @@ class Flight:
         self.events.emit("checks-done", drawing=drawing_id, **res)
         return res
 
-    def start(self, drawing_id: str, folder: Path, flight_dir: tuple[int, Path], uri: str,
-              refine_flights: int = 0) -> dict:  # fmt: skip
-        """Start ``fly`` for the drawing on ``uri`` into ``flight_dir`` (number, folder) or, with
+    def start(self, drawing_id: str, folder: Path, flight_dir: Callable[[], tuple[int, Path]],
+              uri: str, refine_flights: int = 0) -> dict:  # fmt: skip
+        """Start ``fly`` for the drawing on ``uri`` into ``flight_dir()`` (a new numbered folder,
+        made once the flight is allowed: (number, path)) or, with
         ``refine_flights``, ``refine`` that many flights (its ``refine/flight_K/`` folders,
         the best setpoints written back); refuses unless the checks passed lately and nothing
         else flies."""
@@ -118,7 +120,7 @@ class Flight:
             if t is None or time.monotonic() - t > CHECKS_VALID_S:
                 raise UserError("run the pre-flight checks for this drawing and drone first")
             del self._passed[(drawing_id, uri)]  # one flight per check
-            number, out = flight_dir
+            number, out = flight_dir()
             args = [*_fly_args(folder / "setpoints.csv", uri, folder / "settings.toml",
                                self.preset), "-o", str(out)]  # fmt: skip
             if refine_flights:

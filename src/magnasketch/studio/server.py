@@ -188,9 +188,9 @@ def create_app(studio: Studio) -> Starlette:
         refine = body.get("refine") or 0
         if not isinstance(refine, int) or not 0 <= refine <= 20:
             raise UserError("refine: give 1 to 20 flights")
-        return JSONResponse(studio.flight.start(body["drawing"], folder,
-                                                studio.ws.new_flight_dir(body["drawing"]), uri,
-                                                refine))  # fmt: skip
+        return JSONResponse(studio.flight.start(
+            body["drawing"], folder, lambda: studio.ws.new_flight_dir(body["drawing"]), uri, refine
+        ))  # fmt: skip
 
     async def calibrate(request: Request) -> Response:
         body = await _json(request)
