@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import csv
 import http.server
+import json
 import shlex
 import subprocess
 import sys
 import threading
 import time
+import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -170,6 +172,11 @@ def test_fly_on_sim_server_and_land_mid_drawing_after_a_reload(
     assert page.evaluate("S.flight.status") == "aborted"
     assert page.evaluate("S.flight.land_sent") is True
     shot(page, "06-landed", "step-fly")
+    hrefs = page.evaluate("[...document.querySelectorAll('#flight-files a')].map(a => a.href)")
+    assert len(hrefs) == 4
+    with urllib.request.urlopen(hrefs[1], timeout=10) as r:  # the flight's own flight.json
+        assert hrefs[1].endswith(f"/flight.json?token={studio.token}")
+        assert json.load(r)["status"] == "aborted"
     n = page.evaluate("S.flight.flight")
     log_csv = studio.work / "drawings" / drawn["id"] / "flights" / f"{n:03d}" / "log.csv"
     modes = [MODES[int(float(r["mode"]))] for r in csv.DictReader(log_csv.open())]

@@ -305,7 +305,18 @@ function onEvent(ev) {
     case "flight-line": line("flight-log", ev.text); break;
     case "telemetry": renderTelemetry(ev); break;
     case "land-sent": line("flight-log", "LAND sent"); break;
-    case "flight-done": S.flying = false; S.flight = ev; S.checksOk = false; line("flight-log", `flight ${ev.flight}: ${ev.status}${ev.reason ? " (" + ev.reason + ")" : ""}`); renderFlightState(); break;
+    case "flight-done": S.flying = false; S.flight = ev; S.checksOk = false; line("flight-log", `flight ${ev.flight}: ${ev.status}${ev.reason ? " (" + ev.reason + ")" : ""}`); flightFiles(ev); renderFlightState(); break;
+  }
+}
+
+function flightFiles(ev) {
+  const p = $("flight-files"); p.replaceChildren();
+  if (ev.refine) return;  // refine's files are in the drawing folder's refine/
+  for (const name of ["log.csv", "flight.json", "metrics.json", "output.txt"]) {
+    const a = document.createElement("a");
+    a.href = `/api/flight/${ev.drawing}/${ev.flight}/${name}?token=${encodeURIComponent(TOKEN)}`;
+    a.textContent = name; a.target = "_blank"; a.rel = "noopener";
+    p.append(a, " ");
   }
 }
 
