@@ -73,8 +73,8 @@ def drawn(page: Browser, studio: Running, tmp_path_factory: pytest.TempPathFacto
     cli = subprocess.Popen([sys.executable, "-m", "magnasketch", *args[1:-1], str(cli_out)],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     t0 = time.monotonic()
-    click(page, "rehearse")
-    page.wait_for("!document.getElementById('rehearse-result').hidden", timeout_s=180)
+    click(page, "rehearse")  # a clean checkout compiles the numba kernels first: minutes, once
+    page.wait_for("!document.getElementById('rehearse-result').hidden", timeout_s=600)
     page.wait_for("S.inkImg && S.inkImg.complete && S.inkImg.naturalWidth > 0")
     shot(page, "03-rehearsed", "step-rehearse")
     folder = Path(args[-1])
@@ -119,7 +119,7 @@ def test_rehearsal_shows_ink_over_strokes_and_the_reports_verdict(
 
 def test_the_cli_makes_the_same_files(drawn: dict) -> None:
     """``magnasketch draw`` with the arguments the page shows writes the studio's files."""
-    out, err = drawn["cli"].communicate(timeout=300)
+    out, err = drawn["cli"].communicate(timeout=600)
     assert drawn["cli"].returncode == 0, err
     assert "report:" in out
     for name in COMPARED:
