@@ -15,10 +15,6 @@ import numpy as np
 
 from magnasketch.studio.inputs import Choice
 
-BATTERY_FLIGHT_S = 240.0
-"""Flight time one battery gives a Crazyflie 2.1 carrying a stylus (s). Not in the configuration:
-Bitcraze quotes about 7 min for the bare 2.1 with its 250 mAh battery; a stylus, a Lighthouse deck
-and the landing reserve leave about 4 min, which this assumes."""
 PREVIEW = "preview"
 """The sub-folder of a drawing folder the preview's stages write."""
 MAX_CANVAS_POINTS = 4000
@@ -52,6 +48,9 @@ def make_preview(choice: Choice, folder: Path) -> dict[str, Any]:
     ref, _ = stages.reference(run, drawing, key)
     plan = summarize(ref)
     flight_s = flight_estimate_s(plan.duration_s, cfg)
+    from magnasketch.planning.battery import BatteryModel
+
+    battery_s = BatteryModel.from_config(cfg).budget_s  # what draw splits the parts by
     return {
         "strokes_mm": _thin([np.asarray(s) * 1e3 for s in drawing.strokes]),
         "board_mm": [v * 1e3 for v in drawing.board_size_m],
@@ -59,8 +58,8 @@ def make_preview(choice: Choice, folder: Path) -> dict[str, Any]:
         "summary": drawing.summary(),
         "plan": plan.as_dict(),
         "flight_s": flight_s,
-        "batteries": max(1, math.ceil(flight_s / BATTERY_FLIGHT_S)),
-        "battery_s": BATTERY_FLIGHT_S,
+        "batteries": max(1, math.ceil(flight_s / battery_s)),
+        "battery_s": battery_s,
         "notes": [*cfg.warnings, *notes],
         "command": "magnasketch " + " ".join(_quote(a) for a in choice.cli_args(settings, folder)),
     }
