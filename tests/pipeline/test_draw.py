@@ -40,8 +40,12 @@ def test_draw_small_shape_end_to_end_and_reuse(tmp_path: Path) -> None:
     assert again.returncode == 0, again.stderr
     assert "reused unchanged stages: strokes, plan, optimize, setpoints, fly" in again.stdout
     assert (out / "trajectory.csv").stat().st_mtime_ns == before
-    changed = run("draw", "shape:circle:r=0.04", "-o", str(out))
-    assert changed.returncode == 0 and "reused" not in changed.stdout
+    # a changed input is drawn again from its strokes on (the setpoints sent as they are, which
+    # only skips the learning flights: [flight] is not part of the strokes stage's key)
+    fast = tmp_path / "fast.toml"
+    fast.write_text('[flight]\nsetpoints = "trajectory"\n')
+    changed = run("draw", "shape:circle:r=0.04", "-c", str(fast), "-o", str(out))
+    assert changed.returncode == 0 and "reused" not in changed.stdout, changed.stderr
 
 
 def test_draw_bad_input_is_one_line(tmp_path: Path) -> None:
