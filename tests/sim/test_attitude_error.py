@@ -14,18 +14,27 @@ from magnasketch.sim.sensors import LighthouseEstimator
 from magnasketch.sim.vehicle import VirtualCrazyflie
 
 
-def _errors(noise: str, n: int, **sim: float) -> np.ndarray:
+def _errors(noise: str, n: int, alone: bool = False, **sim: float) -> np.ndarray:
+    """The attitude error after each of ``n`` estimator updates; ``alone``: only its own step
+    (its stream is its own, so the values are the same, at a fraction of the cost)."""
     cfg = dataclasses.replace(load_config().sim, **sim)
     est = LighthouseEstimator(cfg, noise, np.random.default_rng(1), 0.01)
     out = []
     for _ in range(n):
-        est.update(np.zeros(3), np.zeros(3))
+        if alone:
+            est._attitude_step()
+        else:
+            est.update(np.zeros(3), np.zeros(3))
         out.append(est.attitude_error.copy())
     return np.array(out)
 
 
 def test_attitude_error_has_the_configured_sd_and_correlation_time() -> None:
-    e = _errors("lighthouse", 60000, attitude_error_deg=0.5, attitude_error_tau_s=1.5)
+    kw = {"attitude_error_deg": 0.5, "attitude_error_tau_s": 1.5}
+    # the update steps the attitude error exactly as its own step does
+    np.testing.assert_array_equal(_errors("lighthouse", 300, **kw),
+                                  _errors("lighthouse", 300, alone=True, **kw))  # fmt: skip
+    e = _errors("lighthouse", 60000, alone=True, **kw)
     assert np.degrees(e.std(axis=0)) == pytest.approx(0.5, rel=0.15)
     lag = 150  # one correlation time: correlation 1/e
     r = np.mean([np.corrcoef(e[:-lag, a], e[lag:, a])[0, 1] for a in range(2)])
