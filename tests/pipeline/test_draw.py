@@ -62,13 +62,17 @@ def test_draw_bad_input_is_one_line(tmp_path: Path) -> None:
 
 def test_compare_writes_the_papers_table(tmp_path: Path) -> None:
     out = tmp_path / "cmp"
+    fast = tmp_path / "fast.toml"  # the table's form is tested here, not the learning's result
+    fast.write_text("[flight]\ncompensation_iterations = 1\n")
     res = run(
         "compare",
-        "shape:circle:r=0.04",
+        "shape:circle:r=0.02",
         "--seeds",
         "1",
         "--methods",
         "hl,mpc-magnet,ours",
+        "-c",
+        str(fast),
         "-o",
         str(out),
     )

@@ -10,7 +10,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from magnasketch.errors import UserError
 
@@ -31,6 +30,8 @@ def merge_strokes(strokes: Sequence[np.ndarray], tol: float) -> list[np.ndarray]
     for i, s in enumerate(strokes):
         ends[2 * i] = s[0]
         ends[2 * i + 1] = s[-1]
+    from scipy.spatial import cKDTree  # here: scipy loads only for inputs with several strokes
+
     pairs = cKDTree(ends).query_pairs(tol, output_type="ndarray")
     if len(pairs) == 0:
         return list(strokes)
@@ -74,6 +75,8 @@ def _candidates(
 ) -> tuple[np.ndarray, np.ndarray]:
     n = len(starts)
     k = min(_CANDIDATES_PER_END + 1, 2 * n)
+    from scipy.spatial import cKDTree
+
     pts = np.concatenate([starts, ends])
     tree = cKDTree(pts)
     _, i_s = tree.query(starts, k=k)
@@ -89,6 +92,8 @@ def _greedy_kdtree(
     starts: np.ndarray, ends: np.ndarray, p0: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Nearest-neighbour order with reversal using a k-d tree (for many strokes)."""
+    from scipy.spatial import cKDTree
+
     n = len(starts)
     tree = cKDTree(np.concatenate([starts, ends]))
     used = np.zeros(n, bool)
