@@ -8,8 +8,10 @@ prediction uses the exact Jacobians of the RK4 step at the reference state and i
     dx_{k+1} = A_k dx_k + B_k du_k + d_k,   d_k = f(xr_k, ur_k) (-) xr_{k+1}
 
 with the same cost as the hover MPC. Without active bounds the QP is solved exactly by a Riccati
-recursion (O(N n^3)); when its solution leaves the motor bounds, the window's condensed QP is built
-and solved by the exact active-set solver (:mod:`magnasketch.mpc.boxqp`).
+recursion (O(N n^3), :mod:`magnasketch.mpc.riccati`); when its solution leaves the motor bounds, a
+primal-dual active-set method solves the bounded QP with the same recursion, and only if that has
+not converged is the window's condensed QP built and solved by the exact active-set solver
+(:mod:`magnasketch.mpc.boxqp`).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from numba import njit
 from magnasketch.model.dynamics import rk4_steps
 from magnasketch.model.errorstate import compose, difference
 from magnasketch.mpc.boxqp import OPTIMAL, solve_box_qp
+from magnasketch.mpc.riccati import forward, gains, pdas
 
 _EPS = 1e-30
 
@@ -49,30 +52,6 @@ def reference_model(X, U, p, h, ns):  # type: ignore[no-untyped-def]
             xn = rk4_steps(xc, du, p, h / ns, ns)
             B[k, :, j] = difference(xn, x1).imag / _EPS
     return A, B, d
-
-
-@njit(cache=True)
-def _riccati(A, B, d, Q, Qf, R, k0, N):  # type: ignore[no-untyped-def]
-    """Feedback K (N, m, n) and feedforward kff (N, m) for the window starting at step k0."""
-    n, m = Q.shape[0], R.shape[0]
-    K = np.empty((N, m, n))
-    kff = np.empty((N, m))
-    P = Qf.copy()
-    pv = np.zeros(n)
-    for j in range(N - 1, -1, -1):
-        Ak, Bk, dk = A[k0 + j], B[k0 + j], d[k0 + j]
-        PB = P @ Bk
-        S = R + Bk.T @ PB
-        G = np.linalg.solve(
-            S, np.concatenate((PB.T @ Ak, (PB.T @ dk + Bk.T @ pv).reshape(m, 1)), axis=1)
-        )
-        K[j] = G[:, :n]
-        kff[j] = G[:, n]
-        Acl = Ak - Bk @ K[j]
-        pv = Acl.T @ (P @ dk + pv)
-        P = Q + Ak.T @ P @ Acl
-        P = 0.5 * (P + P.T)
-    return K, kff
 
 
 @njit(cache=True)
@@ -106,25 +85,33 @@ def _condensed(A, B, d, Q, Qf, R, k0, N, dx0):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def ltv_step(A, B, d, Q, Qf, R, k0, N, dx0, lb, ub, tol, max_iter):  # type: ignore[no-untyped-def]
-    """Optimal du (N, m) of the window at k0 from error state dx0; (du, status, iterations, kkt)."""
-    m = R.shape[0]
-    K, kff = _riccati(A, B, d, Q, Qf, R, k0, N)
+    """Optimal du (N, m) of the window at k0 from error state dx0; (du, status, iterations, kkt).
+
+    The unconstrained optimum by Riccati; if it leaves the bounds, the primal-dual active set on
+    Riccati passes (:mod:`magnasketch.mpc.riccati`); if that does not converge to a KKT point
+    within ``tol``, the condensed QP and the exact primal active set (:mod:`magnasketch.mpc.boxqp`).
+    """
+    n, m = Q.shape[0], R.shape[0]
+    K = np.empty((N, m, n))
+    kff = np.empty((N, m))
     du = np.empty((N, m))
-    x = dx0.copy()
+    X = np.empty((N + 1, n))
+    gains(A, B, d, Q, Qf, R, k0, N, np.zeros((N, m), np.bool_), np.zeros((N, m)), K, kff)
+    forward(A, B, d, k0, N, dx0, K, kff, du, X)
     inside = True
     for j in range(N):
-        du[j] = -(K[j] @ x) - kff[j]
         for i in range(m):
             if du[j, i] < lb[j * m + i] - 1e-12 or du[j, i] > ub[j * m + i] + 1e-12:
                 inside = False
-        x = A[k0 + j] @ x + B[k0 + j] @ du[j] + d[k0 + j]
     if inside:
         return du, OPTIMAL, 0, 0.0
+    start = np.minimum(np.maximum(du.ravel(), lb), ub)
+    it, res, converged = pdas(A, B, d, Q, Qf, R, k0, N, dx0, lb, ub, du, X, K, kff)
+    if converged and res <= tol:
+        return du, OPTIMAL, it, res
     H, g = _condensed(A, B, d, Q, Qf, R, k0, N, dx0)
     L = np.linalg.cholesky(H)
     Li = np.linalg.solve(L, np.eye(N * m))
     Hinv = Li.T @ Li
-    U, status, it, res = solve_box_qp(
-        H, Hinv, g, lb, ub, np.clip(du.ravel(), lb, ub), tol, max_iter
-    )
-    return U.reshape(N, m), status, it, res
+    U, status, it2, res = solve_box_qp(H, Hinv, g, lb, ub, start, tol, max_iter)
+    return U.reshape(N, m), status, it + it2, res

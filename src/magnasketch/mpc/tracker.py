@@ -84,10 +84,22 @@ def cost_matrices(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     return np.diag(1.0 / dev**2), np.eye(4) / c.max_dev_u**2
 
 
-def build_mpc(
-    cfg: Config, horizon: int | None = None
-) -> tuple[CondensedMPC, LinearModel, np.ndarray]:
-    """The cached MPC for ``cfg``: (mpc, linear model about free hover, packed nonlinear params)."""
+@dataclass(frozen=True)
+class WindowCosts:
+    """What the MPC linearised along the reference needs of :class:`CondensedMPC`: the costs Q
+    (12, 12), R (4, 4), Qf (12, 12), the horizon N (steps) and the solver's tolerance and
+    iteration limit (the hover-linearised condensed QP is never built for it)."""
+
+    Q: np.ndarray
+    R: np.ndarray
+    Qf: np.ndarray
+    N: int
+    tol: float
+    max_iter: int = 500
+
+
+def window_costs(cfg: Config, horizon: int | None = None) -> tuple[WindowCosts, np.ndarray]:
+    """(costs of the MPC for ``cfg``, packed nonlinear params), without the condensed QP."""
     m = cfg.model
     p = plant_params.pack(m)
     x_eq, u_eq = hover(m, z=1.0)
@@ -97,6 +109,18 @@ def build_mpc(
     N = horizon or cfg.mpc.horizon
     if N < 2 or N > 500:
         raise UserError(f"horizon must be between 2 and 500 steps, got {N}")
+    return WindowCosts(Q, R, Qf, N, cfg.mpc.tolerance), p
+
+
+def build_mpc(
+    cfg: Config, horizon: int | None = None
+) -> tuple[CondensedMPC, LinearModel, np.ndarray]:
+    """The cached MPC for ``cfg``: (mpc, linear model about free hover, packed nonlinear params)."""
+    costs, p = window_costs(cfg, horizon)
+    m = cfg.model
+    x_eq, u_eq = hover(m, z=1.0)
+    lin = linearize(plant_params.without_friction(p), x_eq, u_eq, cfg.mpc.dt_s)
+    Q, R, Qf, N = costs.Q, costs.R, costs.Qf, costs.N
     mpc = CondensedMPC(
         A=lin.A,
         B=lin.B,
@@ -210,14 +234,19 @@ def track(
         )
     ref, note = consistent(ref)
     t_start = time.perf_counter()
-    mpc, lin, p = build_mpc(cfg, horizon)
-    xref = reference_states(ref, p)
     T = len(ref)
-    run = Rollout.start(xref[0] if x0 is None else x0, T, p, cfg, progress)
     if cfg.mpc.linearization == "reference":
-        _track_ltv(xref, cfg, mpc, run)
+        costs, p = window_costs(cfg, horizon)
+        xref = reference_states(ref, p)
+        run = Rollout.start(xref[0] if x0 is None else x0, T, p, cfg, progress)
+        _track_ltv(xref, cfg, costs, run)
+        N = costs.N
     else:
+        mpc, lin, p = build_mpc(cfg, horizon)
+        xref = reference_states(ref, p)
+        run = Rollout.start(xref[0] if x0 is None else x0, T, p, cfg, progress)
         _track_hover(mpc, lin, prepare_windows(ref, cfg, mpc, lin, xref), run)
+        N = mpc.N
     X, U = run.X, run.U
     acc = np.array([state_derivative(X[k], U[k], p)[7:10] for k in range(T)])
     err = np.linalg.norm(X[:, 0:3] - ref.pos, axis=1)
@@ -230,7 +259,7 @@ def track(
     sat = int(np.sum(np.any((U <= m.u_min + 1e-9) | (U >= m.u_max - 1e-9), axis=1)))
     summary = TrackSummary(
         steps=T,
-        horizon=mpc.N,
+        horizon=N,
         pos_err_mean_m=float(err.mean()),
         pos_err_max_m=float(err.max()),
         pos_err_mean_after_m=float(err[min(50, T - 1) :].mean()),
@@ -273,7 +302,7 @@ def _track_hover(
         warm[-4:] = dU[-4:]
 
 
-def _track_ltv(xref: np.ndarray, cfg: Config, mpc: CondensedMPC, run: Rollout) -> None:
+def _track_ltv(xref: np.ndarray, cfg: Config, mpc: WindowCosts, run: Rollout) -> None:
     """Receding horizon with the model linearised along the reference states ``xref`` (T, 13)
     (see mpc/ltv.py)."""
     from magnasketch.mpc.ltv import ltv_step, reference_model
