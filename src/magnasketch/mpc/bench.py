@@ -169,6 +169,10 @@ def run_benchmark(
     t0 = time.perf_counter()
     _, ltv_summary = track(ref, ltv_cfg, horizon=horizon)
     ltv_total = time.perf_counter() - t0
+    laps = repeated(ref, LAPS)  # back to back: the motors reach their bounds between laps
+    t0 = time.perf_counter()
+    _, laps_summary = track(laps, ltv_cfg, horizon=horizon)
+    laps_total = time.perf_counter() - t0
     mpc, lin, _ = build_mpc(cfg, horizon)
     base, r, c, ur = prepare_windows(ref, cfg, mpc, lin)
     T = len(ref)
@@ -240,7 +244,30 @@ def run_benchmark(
     default = MethodResult("ours, default: linearised along the reference, whole optimize", T,
                            ltv_summary.solve_median_s, ltv_summary.solve_p99_s, ltv_total, False,
                            float("nan"))  # fmt: skip
-    return [*results[:3], default, *results[3:]]
+    bounded = MethodResult(
+        f"ours, default, {LAPS} laps, {laps_summary.saturated_steps} steps at a motor bound: per lap",
+        len(laps), laps_summary.solve_median_s, laps_summary.solve_p99_s, laps_total / LAPS, False,
+        float("nan"),
+    )  # fmt: skip
+    return [*results[:3], default, bounded, *results[3:]]
+
+
+LAPS = 3
+"""Laps of the reference flown back to back in the bound-active case."""
+
+
+def repeated(ref: Reference, times: int) -> Reference:
+    """``ref`` ``times`` times back to back (time continued at its dt)."""
+    T = len(ref)
+    parts = {}
+    for f in dataclasses.fields(ref):
+        v = getattr(ref, f.name)
+        if f.name == "t":
+            v = ref.t[0] + np.arange(times * T) * ref.dt
+        elif isinstance(v, np.ndarray) and v.shape[:1] == (T,):
+            v = np.concatenate([v] * times)
+        parts[f.name] = v
+    return Reference(**parts)
 
 
 def format_results(results: list[MethodResult], horizon: int, steps: int) -> str:
