@@ -64,19 +64,13 @@ def check_resume(backend: Backend, cfg: Config, landed_xy: np.ndarray) -> str:
     frame, m; within ``battery.resume_tolerance_m``): a positioning system or a board that moved
     since the last part, or a drone put back elsewhere, would not resume the drawing where it
     stopped. Returns the line to print; UserError (one line) otherwise."""
-    from magnasketch.flight.backend import Telemetry
     from magnasketch.flight.preflight import wait_estimator
+    from magnasketch.flight.run import telemetry_tick
 
     backend.connect()
     try:
-        t_first = backend.clock() + cfg.flight.link_timeout_s
-
-        def tick() -> Telemetry:
-            backend.sleep_until(backend.clock() + 0.01)
-            tel = backend.telemetry()
-            if tel is None and backend.clock() > t_first:
-                raise UserError("no telemetry from the drone after the battery swap: check the link")
-            return tel if tel is not None else Telemetry(t_s=0.0, pos=np.full(3, np.nan))
+        tick = telemetry_tick(backend, cfg,
+                              "no telemetry from the drone after the battery swap: check the link")  # fmt: skip
 
         tel = wait_estimator(backend, cfg, tick)
     finally:

@@ -12,6 +12,7 @@ import json
 import math
 import signal
 import threading
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -52,6 +53,21 @@ def make_backend(
     return CflibBackend(uri, cfg, board)
 
 
+def telemetry_tick(backend: Backend, cfg: Config, no_link: str) -> Callable[[], Telemetry]:
+    """A tick for the estimator wait on the ground: 10 ms on, the newest telemetry (NaN position
+    while none has come); UserError ``no_link`` once none came within ``flight.link_timeout_s``."""
+    t_first = backend.clock() + cfg.flight.link_timeout_s
+
+    def tick() -> Telemetry:
+        backend.sleep_until(backend.clock() + 0.01)
+        tel = backend.telemetry()
+        if tel is None and backend.clock() > t_first:
+            raise UserError(no_link)
+        return tel if tel is not None else Telemetry(t_s=0.0, pos=np.full(3, np.nan))
+
+    return tick
+
+
 def live_checks(backend: Backend, cfg: Config, timeout_s: float | None = None) -> list[str]:
     """Connect; read the parameters the flight would set; reset the estimator and wait for the
     position fix; check the battery, the start position and the supervisor. Nothing is written
@@ -68,14 +84,7 @@ def live_checks(backend: Backend, cfg: Config, timeout_s: float | None = None) -
         params.read(backend, cfg)
         lines = params.lines()
 
-        def tick() -> Telemetry:
-            backend.sleep_until(backend.clock() + 0.01)
-            tel = backend.telemetry()
-            if tel is None and backend.clock() > t_first:
-                raise UserError("no telemetry from the drone: check the link")
-            return tel if tel is not None else Telemetry(t_s=0.0, pos=np.full(3, np.nan))
-
-        t_first = backend.clock() + cfg.flight.link_timeout_s
+        tick = telemetry_tick(backend, cfg, "no telemetry from the drone: check the link")
         tel = wait_estimator(backend, cfg, tick)
         start_w = backend.board.pos_to_world(tel.pos)
         check_start(start_w, tel.vbat, cfg)
