@@ -209,9 +209,9 @@ def sim_server_cmd(
             f"cannot listen on {host}:{port}: {e.strerror}; try another --port"
         ) from None
     srv.start()
-    typer.echo(f"virtual Crazyflie ({type(v).__name__}) listening on {srv.uri}", err=True)
     shown = 0
-    try:
+    try:  # from the first line printed: a Ctrl-C right after "listening" still stops cleanly
+        typer.echo(f"virtual Crazyflie ({type(v).__name__}) listening on {srv.uri}", err=True)
         t_end = time.monotonic() + duration if duration > 0 else float("inf")
         while time.monotonic() < t_end:
             time.sleep(0.1)
