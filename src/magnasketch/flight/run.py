@@ -53,6 +53,27 @@ def make_backend(
     return CflibBackend(uri, cfg, board)
 
 
+def run_with_ctrl_c(seq: FlightSequence, out: Path) -> FlightResult:
+    """Run ``seq``; a Ctrl-C (SIGINT, on the main thread) in the air makes the drone lift and
+    land, on the ground it stops at once (KeyboardInterrupt). ``out``/flight.json is written
+    however the run ends."""
+    old = None
+    if threading.current_thread() is threading.main_thread():
+
+        def on_sigint(signum: int, frame: Any) -> None:
+            if not seq.airborne:  # on the ground: stop right away (connecting, checks)
+                raise KeyboardInterrupt
+            seq.request_abort("interrupted (Ctrl-C)")
+
+        old = signal.signal(signal.SIGINT, on_sigint)
+    try:
+        return seq.run()
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+        _write_summary(out, seq.result)
+
+
 def telemetry_tick(backend: Backend, cfg: Config, no_link: str) -> Callable[[], Telemetry]:
     """A tick for the estimator wait on the ground: 10 ms on, the newest telemetry (NaN position
     while none has come); UserError ``no_link`` once none came within ``flight.link_timeout_s``."""
@@ -149,21 +170,7 @@ def fly(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     seq = FlightSequence(backend, traj, cfg, out / "log.csv", **sequence_kw)
-    old = None
-    if threading.current_thread() is threading.main_thread():
-
-        def on_sigint(signum: int, frame: Any) -> None:
-            if not seq.airborne:  # on the ground: stop right away (connecting, checks)
-                raise KeyboardInterrupt
-            seq.request_abort("interrupted (Ctrl-C)")
-
-        old = signal.signal(signal.SIGINT, on_sigint)
-    try:
-        result = seq.run()
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGINT, old)
-        _write_summary(out, seq.result)
+    result = run_with_ctrl_c(seq, out)
     backend.write_ink(out / "ink.png", out / "log.csv")
     write_metrics(out, traj, strokes, status=result.status)
     return result

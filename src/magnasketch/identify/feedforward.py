@@ -3,10 +3,9 @@
 The onboard controllers turn a force into motor PWM with a fixed scale: the Mellinger
 ``PWM = ctrlMel.massThrust x F`` per motor (F the total force in N), the PID
 ``PWM = posCtlPid.thrustBase + ...``. On a drone whose propellers give ``s`` times the configured
-curve (``identify``'s thrust scale), that scale is wrong by about ``1/s``: the Mellinger's small
-z integral (``ki_z x i_range_z`` = 0.02 N by default) cannot take out 10 % of the weight, so
-such a drone hovers about 12 mm off its height and its stylus never reaches the board, or
-presses 12 mm too deep. Touch-down, pressure and lift then hinge on the feed-forward.
+curve (``identify``'s thrust scale), that scale is wrong by about ``1/s``, more than the
+Mellinger's small z integral can take out, so touch-down, pressure and lift would hinge on the
+feed-forward (measured in docs/identify.md).
 
 Writing the corrected scale before each flight (``flight.mellinger_mass_thrust``,
 ``flight.thrust_base_pwm``) gives the drone the force the model expects at hover: the PWM ``r'``
@@ -17,7 +16,6 @@ weight and ``poly`` the configured motor curve (N per motor of the PWM ratio).
 from __future__ import annotations
 
 import math
-from typing import Any
 
 from magnasketch.config import Config
 
@@ -71,8 +69,3 @@ def feed_forward_keys(scale: float, cfg: Config, mass_kg: float,
             f"posCtlPid.thrustBase {t0:.0f} corrected for the thrust scale {scale:.4f}",
         )
     return out
-
-
-def describe(keys: dict[str, Any]) -> list[str]:
-    """Report lines for the written feed-forward keys."""
-    return [f"flight.{k} = {v[0]:g} ({v[1]})" for k, v in keys.items()]

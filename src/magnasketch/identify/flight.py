@@ -16,8 +16,6 @@ a virtual drone's ground truth).
 
 from __future__ import annotations
 
-import signal
-import threading
 from pathlib import Path
 from typing import Any
 
@@ -107,7 +105,7 @@ def fly_manoeuvre(backend: Backend, man: Manoeuvre, cfg: Config, run_dir: Path, 
     """Fly ``man`` and write ``run_dir``/log.csv and flight.json. Ctrl-C (SIGINT) in the air makes
     the drone lift and land. Returns how the flight ended and the drone's parameters as read
     before take-off (those the flight checks and :data:`READ_PARAMS`)."""
-    from magnasketch.flight.run import _write_summary
+    from magnasketch.flight.run import run_with_ctrl_c
 
     run_dir.mkdir(parents=True, exist_ok=True)
     reader = ParamReader(backend)
@@ -116,20 +114,6 @@ def fly_manoeuvre(backend: Backend, man: Manoeuvre, cfg: Config, run_dir: Path, 
     writer = FlightLogWriter(run_dir / "log.csv") if getattr(backend, "name", "") == "sim" else None
     seq = FlightSequence(reader, man.traj, cfg, run_dir / "log.csv", controller=controller,  # type: ignore[arg-type]
                          on_event=on_event, log_writer=writer)  # fmt: skip
-    old = None
-    if threading.current_thread() is threading.main_thread():
-
-        def on_sigint(signum: int, frame: Any) -> None:
-            if not seq.airborne:
-                raise KeyboardInterrupt
-            seq.request_abort("interrupted (Ctrl-C)")
-
-        old = signal.signal(signal.SIGINT, on_sigint)
-    try:
-        result = seq.run()
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGINT, old)
-        _write_summary(run_dir, seq.result)
+    result = run_with_ctrl_c(seq, run_dir)
     found = {**seq._params.found, **reader.found}  # noqa: SLF001 - the flight's own reading
     return result, found

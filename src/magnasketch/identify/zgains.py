@@ -3,11 +3,9 @@
 The Mellinger's height loop (``ctrlMel.kp_z`` 1.25 N/m by default) presses the stylus through a
 compliant arm (about 20 N/m) on the board. Each millisecond of lag in the loop, the estimate's
 age and the motors' time constant, costs phase at the frequency where the drone bounces on that
-spring. Measured in the simulator (docs/identify.md): with an estimate 20 ms old and motors twice
-as slow (30 ms), the stock gain makes the stylus skip every 0.2 s and covers 79-83 % of
-``text:hi``; ``kp_z`` 0.5 covers 94-99 % on the same setpoints, and on the nominal drone it draws
-as the stock one does. The rule: for a lag ``L = motor_tau + estimate_delay`` above 20 ms,
-``kp_z = kp_z0 x 20 ms / L`` (at least 0.4), the other z gains kept.
+spring; too much of it makes the stylus bounce (measured in docs/identify.md). The rule: for
+a lag ``L = motor_tau + estimate_delay`` above 20 ms, ``kp_z = kp_z0 x 20 ms / L`` (at least
+0.4), the other z gains kept.
 """
 
 from __future__ import annotations
